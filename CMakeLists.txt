@@ -1,0 +1,49 @@
+cmake_minimum_required(VERSION 3.25)
+project(gaitd VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Stride length and foot orientation daemon for gait laboratories")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+option(GAITD_WERROR "Treat compiler warnings as errors (CI)" OFF)
+option(GAITD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(GAITD_BUILD_BENCH "Build the Google Benchmark benchmarks in bench/" ON)
+include(CTest)  # BUILD_TESTING, ON by default
+
+# Warnings for the project's own targets (dependencies are included as system headers).
+add_library(gaitd_warnings INTERFACE)
+target_compile_options(gaitd_warnings INTERFACE
+  -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
+  -Woverloaded-virtual -Wnull-dereference -Wformat=2 -Wimplicit-fallthrough
+  -Wmisleading-indentation -Wduplicated-cond -Wlogical-op
+  $<$<BOOL:${GAITD_WERROR}>:-Werror>)
+add_library(gaitd::warnings ALIAS gaitd_warnings)
+
+if(GAITD_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+# Dependencies point one way: daemon -> drivers -> proto -> estimator.
+add_subdirectory(estimator)
+add_subdirectory(proto)
+add_subdirectory(drivers)
+add_subdirectory(daemon)
+
+if(BUILD_TESTING)
+  add_subdirectory(tests)
+endif()
+if(GAITD_BUILD_BENCH)
+  find_package(benchmark QUIET)
+  if(benchmark_FOUND)
+    add_subdirectory(bench)
+  endif()
+endif()

@@ -1,0 +1,10 @@
+# The estimator: a pure library. Eigen only: no I/O, no clock, no logging, no Boost.
+add_library(gaitd_estimator
+  src/calibration.cpp
+  src/phase_detector.cpp
+  src/stride_estimator.cpp
+  src/simulation.cpp
+  src/types.cpp)
+add_library(gaitd::estimator ALIAS gaitd_estimator)
+target_include_directories(gaitd_estimator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(gaitd_estimator PUBLIC Eigen3::Eigen PRIVATE gaitd::warnings)

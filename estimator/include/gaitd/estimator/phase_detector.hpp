@@ -1,0 +1,84 @@
+// Gait-phase detection: labels every sample "still" (foot-flat, zero velocity) or "moving".
+//
+// Two detectors:
+//  - GyroPhaseDetector: the paper's detector (§2.3, after Sabatini et al. 2004) on one gyro
+//    component, the medio-lateral one (B's Y axis when the unit is mounted as in the paper):
+//    still while |ω_axis| < still_threshold, moving once |ω_axis| > motion_threshold, the
+//    previous label in between (hysteresis). The thresholds are matched to the largest gyro
+//    bias expected, so that a biased gyro still finds foot-flat.
+//  - ShoeDetector: the stance hypothesis optimal detector (SHOE) of Skog et al. 2010, a GLRT
+//    on gyro and accelerometer together over a centred window of W samples:
+//        T_k = 1/W Σ_j ( |f_j - g f̄/|f̄||² / σ_a² + |ω_j|² / σ_ω² ),  still when T_k < γ.
+//    It uses only vector norms, so it does not depend on how the unit is mounted; the default
+//    for real recordings.
+//
+// Both are streaming: push() takes one sample and returns the sample `delay()` samples
+// earlier with its label (the SHOE window is centred, so its decision needs W/2 samples of
+// look-ahead); flush() returns the samples still held at the end of a recording. Minimum
+// durations of foot-flat and motion are applied by the estimator, not here.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <deque>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "gaitd/estimator/types.hpp"
+
+namespace gaitd::est {
+
+struct LabelledSample {
+  ImuSample sample;
+  bool still = false;
+  double statistic = 0.0;  // the detector's test statistic for this sample (for tuning)
+};
+
+struct GyroDetectorSettings {
+  int axis = 1;                        // 0 = X, 1 = Y (medio-lateral in the paper), 2 = Z
+  double still_threshold_radps = 0.44;   // 25 °/s: above the paper's largest bias (15 °/s)
+  double motion_threshold_radps = 0.70;  // 40 °/s
+  std::string validate() const;        // empty when valid, else what is wrong
+};
+
+struct ShoeDetectorSettings {
+  double window_s = 0.05;          // W in seconds (rounded to an odd number of samples ≥ 3)
+  double sigma_accel_mps2 = 0.5;   // σ_a: accelerometer deviation tolerated, m/s²
+  double sigma_gyro_radps = 0.35;  // σ_ω: rate tolerated, rad/s (20 °/s)
+  double gamma = 1.0;              // γ: threshold on T_k
+  double gravity_mps2 = 9.81;      // g, m/s²
+  std::string validate() const;
+};
+
+class GyroPhaseDetector {
+ public:
+  explicit GyroPhaseDetector(const GyroDetectorSettings& s = {});
+  std::size_t delay() const { return 0; }
+  std::optional<LabelledSample> push(const ImuSample& s);
+  std::vector<LabelledSample> flush() { return {}; }
+
+ private:
+  GyroDetectorSettings s_;
+  bool still_ = true;
+};
+
+class ShoeDetector {
+ public:
+  // rate_hz: nominal sample rate, to turn window_s into samples.
+  ShoeDetector(const ShoeDetectorSettings& s, double rate_hz);
+  std::size_t delay() const { return half_; }
+  std::size_t window() const { return 2 * half_ + 1; }
+  std::optional<LabelledSample> push(const ImuSample& s);
+  std::vector<LabelledSample> flush();
+
+ private:
+  LabelledSample label(std::size_t centre) const;
+
+  ShoeDetectorSettings s_;
+  std::size_t half_ = 1;
+  std::deque<ImuSample> buf_;  // at most 2*half_+1 samples
+  std::size_t next_centre_ = 0;  // index in buf_ of the next sample to label
+};
+
+}  // namespace gaitd::est

@@ -1,0 +1,172 @@
+// Quaternion maths of Sabatini 2005 (Appendix and §2.1–2.2), scalar first: q = [q0, e].
+//
+// Convention (stated once for the whole estimator, see types.hpp): q is "from R onto B",
+// x_b = q^-1 ⊗ x_r ⊗ q (eq. 16) = A(q) x_r (eq. 4), with the Hamilton product of eq. (12).
+//
+// Note on eq. (2): the paper writes Ω[ω] in Chou's ordering, with the scalar part last.
+// Expressed with the product (12) and the transformation (16) used here, the same
+// kinematics read  dq/dt = ½ q ⊗ [0, ω_b]  with ω_b the body rate resolved in B; the
+// closed-form solution (3) for ω constant over one sample is then
+//   q_{k+1} = q_k ⊗ [cos(|ω|T/2), sin(|ω|T/2) ω/|ω|],
+// which is exp(Ω_k T) q_k exactly (Ω² = -|ω|²/4 I), with no first-order truncation.
+#pragma once
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+
+namespace gaitd::est {
+
+struct Quaternion {
+  double q0 = 1.0;                 // scalar part
+  Eigen::Vector3d e{0.0, 0.0, 0.0};  // vector part [q1, q2, q3]
+
+  Quaternion() = default;
+  Quaternion(double s, const Eigen::Vector3d& v) : q0(s), e(v) {}
+  Quaternion(double w, double x, double y, double z) : q0(w), e(x, y, z) {}
+
+  static Quaternion identity() { return {}; }
+  Eigen::Vector4d coeffs() const { return {q0, e.x(), e.y(), e.z()}; }
+};
+
+// sin(x)/x, accurate near zero.
+inline double sinc(double x) {
+  if (std::abs(x) < 1e-4) {
+    const double x2 = x * x;
+    return 1.0 - x2 / 6.0 + x2 * x2 / 120.0;
+  }
+  return std::sin(x) / x;
+}
+
+// Eq. (12): q_a ⊗ q_b = [q_a q_b - e_a·e_b, q_a e_b + q_b e_a + e_a × e_b].
+inline Quaternion operator*(const Quaternion& a, const Quaternion& b) {
+  return {a.q0 * b.q0 - a.e.dot(b.e), a.q0 * b.e + b.q0 * a.e + a.e.cross(b.e)};
+}
+
+inline Quaternion operator-(const Quaternion& a) { return {-a.q0, -a.e}; }
+
+// Eq. (13): |q| = sqrt(q0² + |e|²).
+inline double norm(const Quaternion& q) { return std::sqrt(q.q0 * q.q0 + q.e.squaredNorm()); }
+
+// Precondition: |q| > 0.
+inline Quaternion normalized(const Quaternion& q) {
+  const double n = norm(q);
+  return {q.q0 / n, q.e / n};
+}
+
+// Eq. (14): q^-1 = [q0, -e] / |q|². Precondition: |q| > 0.
+inline Quaternion inverse(const Quaternion& q) {
+  const double n2 = q.q0 * q.q0 + q.e.squaredNorm();
+  return {q.q0 / n2, -q.e / n2};
+}
+
+// Conjugate: the inverse of a unit quaternion.
+inline Quaternion conjugate(const Quaternion& q) { return {q.q0, -q.e}; }
+
+// Eq. (17): [e×], the cross-product matrix.
+inline Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0.0, -v.z(), v.y(), v.z(), 0.0, -v.x(), -v.y(), v.x(), 0.0;
+  return m;
+}
+
+// Eq. (4): A(q) = (q0² - eᵀe) I + 2 e eᵀ - 2 q0 [e×]; x_b = A(q) x_r. Precondition: |q| = 1.
+inline Eigen::Matrix3d attitude_matrix(const Quaternion& q) {
+  return (q.q0 * q.q0 - q.e.squaredNorm()) * Eigen::Matrix3d::Identity() +
+         2.0 * q.e * q.e.transpose() - 2.0 * q.q0 * skew(q.e);
+}
+
+// Eq. (16): x_b = q^-1 ⊗ [0, x_r] ⊗ q. Precondition: |q| = 1.
+inline Eigen::Vector3d rotate_to_body(const Quaternion& q, const Eigen::Vector3d& x_r) {
+  // Expanded form of q^-1 ⊗ x ⊗ q for a unit q (avoids two full products).
+  const Eigen::Vector3d t = 2.0 * q.e.cross(x_r);
+  return x_r - q.q0 * t + q.e.cross(t);
+}
+
+// Inverse of (16): x_r = q ⊗ [0, x_b] ⊗ q^-1. Precondition: |q| = 1.
+inline Eigen::Vector3d rotate_to_ref(const Quaternion& q, const Eigen::Vector3d& x_b) {
+  const Eigen::Vector3d t = 2.0 * q.e.cross(x_b);
+  return x_b + q.q0 * t + q.e.cross(t);
+}
+
+// Eq. (15): q = [cos(θ/2), sin(θ/2) u] for a rotation θ about the unit axis u (in R, or
+// equivalently in B, since u is the rotation's fixed axis).
+inline Quaternion from_axis_angle(const Eigen::Vector3d& u, double theta) {
+  return {std::cos(0.5 * theta), std::sin(0.5 * theta) * u};
+}
+
+// exp of a rotation vector φ (rad): the unit quaternion turning by |φ| about φ/|φ|.
+// Exact at all angles; at φ → 0 it tends to the identity without a division by zero.
+inline Quaternion exp_rotation(const Eigen::Vector3d& phi) {
+  const double a = phi.norm();
+  return {std::cos(0.5 * a), 0.5 * sinc(0.5 * a) * phi};
+}
+
+// Eq. (3): one exact propagation step for ω_b (rad/s, in B) constant over T (s):
+// q_{k+1} = exp(Ω_k T) q_k, written with the product (12) as q_k ⊗ exp_rotation(ω T).
+inline Quaternion propagate(const Quaternion& q, const Eigen::Vector3d& omega_b, double T) {
+  return q * exp_rotation(omega_b * T);
+}
+
+// Rotation angle of a unit quaternion, in [0, π], counting q and -q as the same rotation:
+// θ = 2 arccos(|q0|) (§2.5), computed as 2 atan2(|e|, |q0|), which keeps full precision
+// near zero where arccos does not.
+inline double rotation_angle(const Quaternion& q) {
+  return 2.0 * std::atan2(q.e.norm(), std::abs(q.q0));
+}
+
+// Angle between two attitudes: the angle of Δq = a^-1 ⊗ b (§2.5).
+inline double angle_between(const Quaternion& a, const Quaternion& b) {
+  return rotation_angle(conjugate(a) * b);
+}
+
+// Eq. (8), general form: the spherical linear interpolation from a (ρ = 0) to b (ρ = 1),
+// along the short arc (b is negated when a·b < 0, since b and -b are one rotation).
+// Precondition: |a| = |b| = 1. The weights sin((1-ρ)Ω)/sin Ω and sin(ρΩ)/sin Ω are written
+// with sinc so that they stay exact as Ω → 0 (they tend to 1-ρ and ρ).
+inline Quaternion slerp(const Quaternion& a, Quaternion b, double rho) {
+  double c = a.q0 * b.q0 + a.e.dot(b.e);
+  if (c < 0.0) {
+    b = -b;
+    c = -c;
+  }
+  // Ω = arccos(c), computed from both the cosine and the sine of the angle for precision.
+  const double s = std::sqrt(std::max(0.0, 1.0 - c * c));
+  const double omega = std::atan2(s, c);
+  const double sinc_omega = sinc(omega);
+  const double wa = (1.0 - rho) * sinc((1.0 - rho) * omega) / sinc_omega;
+  const double wb = rho * sinc(rho * omega) / sinc_omega;
+  return normalized(Quaternion{wa * a.q0 + wb * b.q0, wa * a.e + wb * b.e});
+}
+
+// Eq. (8) as the paper uses it: from q^i_0 = [1, 0, 0, 0] towards the error quaternion q^e.
+inline Quaternion slerp_from_identity(const Quaternion& qe, double rho) {
+  return slerp(Quaternion::identity(), qe, rho);
+}
+
+// Z-Y-X Euler angles [roll φ, pitch θ, yaw ψ] (rad) of q (x_r = Rz(ψ)Ry(θ)Rx(φ) x_b).
+// Precondition: |q| = 1. At |θ| = 90° roll and yaw are not separable; yaw gets it all.
+inline Eigen::Vector3d to_euler(const Quaternion& q) {
+  const double w = q.q0, x = q.e.x(), y = q.e.y(), z = q.e.z();
+  const double roll = std::atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y));
+  const double pitch = std::asin(std::clamp(2.0 * (w * y - z * x), -1.0, 1.0));
+  const double yaw = std::atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z));
+  return {roll, pitch, yaw};
+}
+
+// The inverse of to_euler: q = qz(ψ) ⊗ qy(θ) ⊗ qx(φ).
+inline Quaternion from_euler(double roll, double pitch, double yaw) {
+  return from_axis_angle(Eigen::Vector3d::UnitZ(), yaw) *
+         from_axis_angle(Eigen::Vector3d::UnitY(), pitch) *
+         from_axis_angle(Eigen::Vector3d::UnitX(), roll);
+}
+
+// Wraps an angle to (-π, π].
+inline double wrap_angle(double a) {
+  constexpr double kPi = 3.14159265358979323846;
+  a = std::fmod(a + kPi, 2.0 * kPi);
+  if (a <= 0.0) a += 2.0 * kPi;
+  return a - kPi;
+}
+
+}  // namespace gaitd::est

@@ -1,0 +1,9 @@
+gaitd_add_test(test_estimator
+  SOURCES
+    test_quaternion.cpp
+    test_calibration.cpp
+    test_phase_detector.cpp
+    test_stride_estimator.cpp
+    test_simulation.cpp
+  LIBS gaitd::estimator
+  LABELS estimator)
