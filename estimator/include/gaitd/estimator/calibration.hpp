@@ -7,7 +7,8 @@
 // points. For a sample at temperature T they are interpolated piecewise-linearly between
 // the neighbouring points, and the sample is inverted:  ω = K_g(T)^-1 (v_g - o_g(T)),
 // a = K_a(T)^-1 (v_a - o_a(T)). Outside the table T is clamped to its ends and the sample is
-// flagged kTempOutOfRange. A single-point table is the paper's "calibrated at T_ref" case.
+// flagged kTempOutOfRange. A single-point table is the paper's "calibrated at T_ref" case: it
+// is used as it is at every temperature and never flags (the user chose not to index it).
 #pragma once
 
 #include <Eigen/Core>

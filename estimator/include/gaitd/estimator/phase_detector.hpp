@@ -78,7 +78,6 @@ class ShoeDetector {
   ShoeDetectorSettings s_;
   std::size_t half_ = 1;
   std::deque<ImuSample> buf_;  // at most 2*half_+1 samples
-  std::size_t next_centre_ = 0;  // index in buf_ of the next sample to label
 };
 
 }  // namespace gaitd::est

@@ -53,8 +53,9 @@ struct EstimatorSettings {
   double min_swing_s = 0.20;          // a stride whose motion is shorter is invalid (too short)
   double max_swing_s = 2.50;          // longer motion: dropped as invalid, re-align (bounds memory)
   double max_sample_gap_s = 0.05;     // larger time step: time jump
-  double alignment_window_s = 0.0;    // > 0: align on only the last this many seconds of
-                                      // foot-flat; 0 = the whole foot-flat
+  bool midpoint_rate = true;          // propagate with the mean rate of the two samples
+                                      // bounding each step (second order); false = the
+                                      // paper's ω_k held over [t_k, t_k+1] (eq. 3 as written)
   bool emit_trajectory = false;       // produce corrected attitude and position per sample
 
   // Empty when the settings can be used; otherwise every problem, in words, one per line.
@@ -92,9 +93,9 @@ class StrideEstimator {
   // Feeds one calibrated sample. The returned spans stay valid until the next call.
   Output feed(const ImuSample& sample);
 
-  // End of the recording: finalises the samples the detector still holds. A motion in
-  // progress is not a stride (it has no end foot-flat); its samples are reported in the
-  // trajectory with the uncorrected attitude.
+  // End of the recording: labels and processes the samples the detector still holds. A
+  // motion in progress has no end foot-flat: it is not a stride, and its samples are not
+  // reported in the trajectory.
   Output finish();
 
   const EstimatorCounters& counters() const { return counters_; }
@@ -105,54 +106,74 @@ class StrideEstimator {
   bool aligned() const { return state_ != State::kWaitStill; }
 
  private:
-  enum class State { kWaitStill, kStance, kMotion };
+  enum class State {
+    kWaitStill,  // no foot-flat yet (start, or after a dropped interval): not aligned
+    kStance,     // in a foot-flat: accumulating the accelerometer for the alignment
+    kMotion,     // inside an integration interval (propagating)
+  };
 
   struct Buffered {
     ImuSample s;
-    std::uint64_t index;
-    Quaternion q;  // propagated attitude q_k
+    std::uint64_t index = 0;
+    Quaternion q;  // propagated attitude q_k (eq. 3)
   };
 
   void process(const LabelledSample& ls);
-  void count_flags(std::uint32_t flags);
+  ImuSample check_sample(const ImuSample& in);
+  void on_still_in_stance(const Buffered& b);
+  void on_moving_in_stance(const Buffered& b);
+  void on_sample_in_motion(const Buffered& b, bool still);
   void start_motion();
-  void accept_still_sample(const Buffered& b);
+  void append_propagated(const Buffered& b);
   void end_interval(std::size_t m);
+  void drop_interval();
+  void begin_stance(const Buffered& b);
+  void add_to_stance(const Buffered& b);
   void emit_stance_point(const Buffered& b);
-  Quaternion tilt_with_heading(const Eigen::Vector3d& f_mean_b, const Quaternion& heading_src,
-                               bool zero_heading) const;
-  void reset_stance();
+  Quaternion stance_attitude() const;
+  Quaternion tilt_with_heading(const Eigen::Vector3d& f_mean_b) const;
 
   EstimatorSettings s_;
   std::variant<GyroPhaseDetector, ShoeDetector> detector_;
+  std::size_t min_still_n_ = 1, min_motion_n_ = 1, max_seg_n_ = 1;
   EstimatorCounters counters_;
   State state_ = State::kWaitStill;
 
-  // Time checks.
-  bool have_prev_t_ = false;
+  // Sample checks.
+  bool have_prev_ = false;
   double prev_t_ = 0.0;
+  Eigen::Vector3d last_good_omega_{0, 0, 0};
+  Eigen::Vector3d last_good_f_{0, 0, 0};
   std::uint64_t next_index_ = 0;
 
-  // Stance (foot-flat) accumulation.
-  std::vector<Buffered> stance_;   // the current foot-flat's samples (bounded)
+  // Foot-flat: running mean of the accelerometer for the alignment.
+  std::vector<Buffered> candidate_;  // still samples before a first foot-flat is confirmed
+  std::vector<Buffered> pending_;    // moving samples in stance, before heel-off is confirmed
   Eigen::Vector3d f_sum_{0, 0, 0};
   std::size_t f_count_ = 0;
+  Buffered last_still_;
   double stance_onset_t_ = 0.0;
-  Quaternion heading_src_;         // attitude whose heading the next alignment inherits
-  bool first_alignment_ = true;
+  std::uint32_t stance_reasons_ = 0;
+  Quaternion heading_src_;           // the attitude whose heading the next alignment keeps
+  bool zero_heading_ = true;         // the first alignment: heading zero
 
-  // Motion (integration interval).
-  std::vector<Buffered> seg_;      // k = 0..current; bounded by max_swing_s
-  std::size_t still_run_ = 0;      // consecutive still labels at the end of seg_
-  std::size_t motion_run_ = 0;     // consecutive moving labels seen in stance
+  // Integration interval: k = 0 .. current, bounded by max_seg_n_.
+  std::vector<Buffered> seg_;
   std::uint32_t seg_reasons_ = 0;
-  int cycles_in_seg_ = 0;          // foot-flats passed inside this interval (D = 2)
-  std::vector<std::size_t> inner_ff_;  // onsets of intermediate foot-flats in seg_
-  std::vector<double> inner_heel_off_t_;
+  std::size_t still_run_ = 0;        // consecutive still labels at the end
+  std::size_t motion_run_ = 0;       // consecutive moving labels (inner stance, D = 2)
+  bool inner_stance_ = false;        // D = 2: inside the intermediate foot-flat
+  std::vector<std::size_t> inner_ff_;        // D = 2: onsets of intermediate foot-flats
+  std::vector<std::size_t> inner_heel_off_;  // D = 2: the heel-offs that follow them
 
-  Eigen::Vector3d p_origin_r_{0, 0, 0};  // global position at the start of the interval
+  // Work arrays for end_interval (kept to avoid allocations per stride).
+  std::vector<Quaternion> qu_;
+  std::vector<Eigen::Vector3d> v_, p_;
+
+  Eigen::Vector3d p_origin_r_{0, 0, 0};  // position at the start of the interval, in R
+  std::uint64_t stance_seg_origin_index_ = 0;  // interval the current foot-flat belongs to
+  Eigen::Vector3d stance_p_seg_{0, 0, 0};      // its end position relative to that interval
   std::uint64_t stride_index_ = 0;
-  double prev_stance_onset_t_ = 0.0;
 
   Attitude attitude_;
   std::vector<StrideResult> out_strides_;

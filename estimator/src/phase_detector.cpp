@@ -1,0 +1,96 @@
+#include "gaitd/estimator/phase_detector.hpp"
+
+#include <cmath>
+#include <sstream>
+
+namespace gaitd::est {
+namespace {
+
+std::string join_lines(const std::ostringstream& o) {
+  std::string s = o.str();
+  if (!s.empty()) s.pop_back();
+  return s;
+}
+
+}  // namespace
+
+std::string GyroDetectorSettings::validate() const {
+  std::ostringstream o;
+  if (axis < 0 || axis > 2) o << "gyro detector axis must be 0 (X), 1 (Y) or 2 (Z)\n";
+  if (!(still_threshold_radps > 0.0)) o << "gyro detector still threshold must be > 0 rad/s\n";
+  if (!(motion_threshold_radps >= still_threshold_radps)) {
+    o << "gyro detector motion threshold must be >= the still threshold\n";
+  }
+  return join_lines(o);
+}
+
+std::string ShoeDetectorSettings::validate() const {
+  std::ostringstream o;
+  if (!(window_s > 0.0)) o << "SHOE window must be > 0 s\n";
+  if (!(sigma_accel_mps2 > 0.0)) o << "SHOE sigma_accel must be > 0 m/s²\n";
+  if (!(sigma_gyro_radps > 0.0)) o << "SHOE sigma_gyro must be > 0 rad/s\n";
+  if (!(gamma > 0.0)) o << "SHOE gamma must be > 0\n";
+  if (!(gravity_mps2 > 0.0)) o << "SHOE gravity must be > 0 m/s²\n";
+  return join_lines(o);
+}
+
+GyroPhaseDetector::GyroPhaseDetector(const GyroDetectorSettings& s) : s_(s) {}
+
+std::optional<LabelledSample> GyroPhaseDetector::push(const ImuSample& s) {
+  const double w = std::abs(s.omega_b[s_.axis]);
+  if (w < s_.still_threshold_radps) {
+    still_ = true;
+  } else if (w > s_.motion_threshold_radps || !std::isfinite(w)) {
+    still_ = false;
+  }  // in between: hysteresis keeps the previous label
+  return LabelledSample{s, still_, w};
+}
+
+ShoeDetector::ShoeDetector(const ShoeDetectorSettings& s, double rate_hz) : s_(s) {
+  const double n = std::max(3.0, std::round(s.window_s * rate_hz));
+  half_ = static_cast<std::size_t>(n) / 2;  // W = 2*half+1 ≥ 3
+  if (half_ < 1) half_ = 1;
+}
+
+// T_k over the window buf_[lo, hi), centred on buf_[centre] (Skog et al. 2010, SHOE).
+LabelledSample ShoeDetector::label(std::size_t centre) const {
+  const std::size_t lo = centre >= half_ ? centre - half_ : 0;
+  const std::size_t hi = std::min(buf_.size(), centre + half_ + 1);
+  Eigen::Vector3d f_mean = Eigen::Vector3d::Zero();
+  for (std::size_t j = lo; j < hi; ++j) f_mean += buf_[j].f_b;
+  const double n = static_cast<double>(hi - lo);
+  f_mean /= n;
+  const double fn = f_mean.norm();
+  const Eigen::Vector3d g_dir = fn > 0.0 ? Eigen::Vector3d(f_mean / fn) : Eigen::Vector3d::UnitZ();
+  const double inv_sa2 = 1.0 / (s_.sigma_accel_mps2 * s_.sigma_accel_mps2);
+  const double inv_sg2 = 1.0 / (s_.sigma_gyro_radps * s_.sigma_gyro_radps);
+  double t = 0.0;
+  for (std::size_t j = lo; j < hi; ++j) {
+    t += (buf_[j].f_b - s_.gravity_mps2 * g_dir).squaredNorm() * inv_sa2 +
+         buf_[j].omega_b.squaredNorm() * inv_sg2;
+  }
+  t /= n;
+  // NaN compares false: a non-finite sample in the window reads as motion.
+  return LabelledSample{buf_[centre], t < s_.gamma, t};
+}
+
+std::optional<LabelledSample> ShoeDetector::push(const ImuSample& s) {
+  buf_.push_back(s);
+  if (buf_.size() > 2 * half_ + 1) buf_.pop_front();
+  // The sample half_ samples back has its full window once half_ newer samples exist. At the
+  // start the first samples are labelled with the (shorter) window they have.
+  if (buf_.size() < half_ + 1) return std::nullopt;
+  const std::size_t centre = buf_.size() - 1 - half_;
+  return label(centre);
+}
+
+std::vector<LabelledSample> ShoeDetector::flush() {
+  std::vector<LabelledSample> out;
+  // The last half_ samples never got a centred window: label them with what is left.
+  const std::size_t first = buf_.size() > half_ ? buf_.size() - half_ : 0;
+  for (std::size_t c = first; c < buf_.size(); ++c) out.push_back(label(c));
+  buf_.clear();
+  return out;
+}
+
+}  // namespace gaitd::est
