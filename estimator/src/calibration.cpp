@@ -7,8 +7,12 @@
 namespace gaitd::est {
 namespace {
 
-bool finite(const Eigen::Matrix3d& m) { return m.allFinite(); }
-bool finite(const Eigen::Vector3d& v) { return v.allFinite(); }
+bool finite(const Eigen::Matrix3d& m) {
+  return m.allFinite();
+}
+bool finite(const Eigen::Vector3d& v) {
+  return v.allFinite();
+}
 
 // Invertible well enough to turn raw values into physical ones.
 bool usable_scale(const Eigen::Matrix3d& k) {
@@ -29,20 +33,25 @@ CalibrationPoint lerp(const CalibrationPoint& a, const CalibrationPoint& b, doub
 }  // namespace
 
 std::string CalibrationTable::set_points(std::vector<CalibrationPoint> points) {
-  if (points.empty()) return "the calibration table has no temperature points";
-  std::sort(points.begin(), points.end(),
-            [](const CalibrationPoint& a, const CalibrationPoint& b) { return a.temp_c < b.temp_c; });
+  if (points.empty())
+    return "the calibration table has no temperature points";
+  std::sort(points.begin(), points.end(), [](const CalibrationPoint& a, const CalibrationPoint& b) {
+    return a.temp_c < b.temp_c;
+  });
   std::ostringstream err;
   for (std::size_t i = 0; i < points.size(); ++i) {
     const CalibrationPoint& p = points[i];
     const std::string where = "point at " + std::to_string(p.temp_c) + " °C";
-    if (!std::isfinite(p.temp_c)) err << "a point has a non-finite temperature\n";
+    if (!std::isfinite(p.temp_c))
+      err << "a point has a non-finite temperature\n";
     if (!finite(p.gyro_scale) || !finite(p.gyro_bias) || !finite(p.accel_scale) ||
         !finite(p.accel_bias)) {
       err << where << ": non-finite scale or bias\n";
     }
-    if (!usable_scale(p.gyro_scale)) err << where << ": the gyro scale matrix is singular\n";
-    if (!usable_scale(p.accel_scale)) err << where << ": the accel scale matrix is singular\n";
+    if (!usable_scale(p.gyro_scale))
+      err << where << ": the gyro scale matrix is singular\n";
+    if (!usable_scale(p.accel_scale))
+      err << where << ": the accel scale matrix is singular\n";
     if (i > 0 && !(points[i - 1].temp_c < p.temp_c)) {
       err << "two points at the same temperature " << p.temp_c << " °C\n";
     }
@@ -69,14 +78,18 @@ CalibrationTable CalibrationTable::unit_conversion(double gyro_raw_per_radps,
 CalibrationPoint CalibrationTable::at(double temp_c, bool* out_of_range) const {
   const bool below = temp_c < points_.front().temp_c;
   const bool above = temp_c > points_.back().temp_c;
-  if (out_of_range != nullptr) *out_of_range = below || above;
+  if (out_of_range != nullptr)
+    *out_of_range = below || above;
   // A single point is used at every temperature: the paper's "calibrated at T_ref".
-  if (below || points_.size() == 1) return points_.front();
-  if (above) return points_.back();
+  if (below || points_.size() == 1)
+    return points_.front();
+  if (above)
+    return points_.back();
   // Piecewise-linear interpolation between the neighbouring points.
   auto hi = std::upper_bound(points_.begin(), points_.end(), temp_c,
                              [](double t, const CalibrationPoint& p) { return t < p.temp_c; });
-  if (hi == points_.end()) return points_.back();  // temp_c equals the last point
+  if (hi == points_.end())
+    return points_.back();  // temp_c equals the last point
   const auto lo = hi - 1;
   const double t = (temp_c - lo->temp_c) / (hi->temp_c - lo->temp_c);
   return lerp(*lo, *hi, t);
@@ -85,7 +98,8 @@ CalibrationPoint CalibrationTable::at(double temp_c, bool* out_of_range) const {
 Calibrator::Calibrator(CalibrationTable table) : table_(std::move(table)) {}
 
 void Calibrator::update_cache(double temp_c) {
-  if (cache_valid_ && temp_c == cache_temp_c_) return;
+  if (cache_valid_ && temp_c == cache_temp_c_)
+    return;
   const CalibrationPoint p = table_.at(temp_c, &cache_out_of_range_);
   gyro_inv_ = p.gyro_scale.inverse();
   gyro_bias_ = p.gyro_bias;
@@ -103,10 +117,12 @@ ImuSample Calibrator::apply(const RawSample& raw) {
   if (!raw.has_temp || !std::isfinite(raw.temp_c)) {
     // Without a temperature the table is used at its reference temperature (25 °C, clamped).
     temp = std::clamp(25.0, table_.min_temp_c(), table_.max_temp_c());
-    if (table_.points().size() > 1) s.flags |= kTempUnknown;
+    if (table_.points().size() > 1)
+      s.flags |= kTempUnknown;
   }
   update_cache(temp);
-  if (cache_out_of_range_ && table_.points().size() > 1) s.flags |= kTempOutOfRange;
+  if (cache_out_of_range_ && table_.points().size() > 1)
+    s.flags |= kTempOutOfRange;
   s.temp_c = temp;
   // Inverse of eq. (10): ω = K_g^-1 (v_g - o_g), a = K_a^-1 (v_a - o_a).
   s.omega_b = gyro_inv_ * (raw.gyro - gyro_bias_);

@@ -8,7 +8,8 @@ namespace {
 
 std::string join_lines(const std::ostringstream& o) {
   std::string s = o.str();
-  if (!s.empty()) s.pop_back();
+  if (!s.empty())
+    s.pop_back();
   return s;
 }
 
@@ -16,8 +17,10 @@ std::string join_lines(const std::ostringstream& o) {
 
 std::string GyroDetectorSettings::validate() const {
   std::ostringstream o;
-  if (axis < 0 || axis > 2) o << "gyro detector axis must be 0 (X), 1 (Y) or 2 (Z)\n";
-  if (!(still_threshold_radps > 0.0)) o << "gyro detector still threshold must be > 0 rad/s\n";
+  if (axis < 0 || axis > 2)
+    o << "gyro detector axis must be 0 (X), 1 (Y) or 2 (Z)\n";
+  if (!(still_threshold_radps > 0.0))
+    o << "gyro detector still threshold must be > 0 rad/s\n";
   if (!(motion_threshold_radps >= still_threshold_radps)) {
     o << "gyro detector motion threshold must be >= the still threshold\n";
   }
@@ -26,11 +29,16 @@ std::string GyroDetectorSettings::validate() const {
 
 std::string ShoeDetectorSettings::validate() const {
   std::ostringstream o;
-  if (!(window_s > 0.0)) o << "SHOE window must be > 0 s\n";
-  if (!(sigma_accel_mps2 > 0.0)) o << "SHOE sigma_accel must be > 0 m/s²\n";
-  if (!(sigma_gyro_radps > 0.0)) o << "SHOE sigma_gyro must be > 0 rad/s\n";
-  if (!(gamma > 0.0)) o << "SHOE gamma must be > 0\n";
-  if (!(gravity_mps2 > 0.0)) o << "SHOE gravity must be > 0 m/s²\n";
+  if (!(window_s > 0.0))
+    o << "SHOE window must be > 0 s\n";
+  if (!(sigma_accel_mps2 > 0.0))
+    o << "SHOE sigma_accel must be > 0 m/s²\n";
+  if (!(sigma_gyro_radps > 0.0))
+    o << "SHOE sigma_gyro must be > 0 rad/s\n";
+  if (!(gamma > 0.0))
+    o << "SHOE gamma must be > 0\n";
+  if (!(gravity_mps2 > 0.0))
+    o << "SHOE gravity must be > 0 m/s²\n";
   return join_lines(o);
 }
 
@@ -49,7 +57,8 @@ std::optional<LabelledSample> GyroPhaseDetector::push(const ImuSample& s) {
 ShoeDetector::ShoeDetector(const ShoeDetectorSettings& s, double rate_hz) : s_(s) {
   const double n = std::max(3.0, std::round(s.window_s * rate_hz));
   half_ = static_cast<std::size_t>(n) / 2;  // W = 2*half+1 ≥ 3
-  if (half_ < 1) half_ = 1;
+  if (half_ < 1)
+    half_ = 1;
 }
 
 // T_k over the window buf_[lo, hi), centred on buf_[centre] (Skog et al. 2010, SHOE).
@@ -57,7 +66,8 @@ LabelledSample ShoeDetector::label(std::size_t centre) const {
   const std::size_t lo = centre >= half_ ? centre - half_ : 0;
   const std::size_t hi = std::min(buf_.size(), centre + half_ + 1);
   Eigen::Vector3d f_mean = Eigen::Vector3d::Zero();
-  for (std::size_t j = lo; j < hi; ++j) f_mean += buf_[j].f_b;
+  for (std::size_t j = lo; j < hi; ++j)
+    f_mean += buf_[j].f_b;
   const double n = static_cast<double>(hi - lo);
   f_mean /= n;
   const double fn = f_mean.norm();
@@ -76,10 +86,12 @@ LabelledSample ShoeDetector::label(std::size_t centre) const {
 
 std::optional<LabelledSample> ShoeDetector::push(const ImuSample& s) {
   buf_.push_back(s);
-  if (buf_.size() > 2 * half_ + 1) buf_.pop_front();
+  if (buf_.size() > 2 * half_ + 1)
+    buf_.pop_front();
   // The sample half_ samples back has its full window once half_ newer samples exist. At the
   // start the first samples are labelled with the (shorter) window they have.
-  if (buf_.size() < half_ + 1) return std::nullopt;
+  if (buf_.size() < half_ + 1)
+    return std::nullopt;
   const std::size_t centre = buf_.size() - 1 - half_;
   return label(centre);
 }
@@ -88,7 +100,8 @@ std::vector<LabelledSample> ShoeDetector::flush() {
   std::vector<LabelledSample> out;
   // The last half_ samples never got a centred window: label them with what is left.
   const std::size_t first = buf_.size() > half_ ? buf_.size() - half_ : 0;
-  for (std::size_t c = first; c < buf_.size(); ++c) out.push_back(label(c));
+  for (std::size_t c = first; c < buf_.size(); ++c)
+    out.push_back(label(c));
   buf_.clear();
   return out;
 }

@@ -15,54 +15,81 @@ std::size_t samples_for(double seconds, double rate_hz) {
 // Stride reasons implied by sample flags.
 std::uint32_t reasons_of(std::uint32_t flags) {
   std::uint32_t r = 0;
-  if ((flags & kSaturated) != 0) r |= kSensorSaturated;
-  if ((flags & kCounterGap) != 0) r |= kSampleCounterGap;
-  if ((flags & kTempOutOfRange) != 0) r |= kTemperatureOutOfRange;
-  if ((flags & kTempUnknown) != 0) r |= kTemperatureUnknown;
-  if ((flags & (kNonFinite | kMissingChannel)) != 0) r |= kBadSample;
-  if ((flags & (kTimeBackwards | kTimeJump)) != 0) r |= kTimeDiscontinuity;
+  if ((flags & kSaturated) != 0)
+    r |= kSensorSaturated;
+  if ((flags & kCounterGap) != 0)
+    r |= kSampleCounterGap;
+  if ((flags & kTempOutOfRange) != 0)
+    r |= kTemperatureOutOfRange;
+  if ((flags & kTempUnknown) != 0)
+    r |= kTemperatureUnknown;
+  if ((flags & (kNonFinite | kMissingChannel)) != 0)
+    r |= kBadSample;
+  if ((flags & (kTimeBackwards | kTimeJump)) != 0)
+    r |= kTimeDiscontinuity;
   return r;
 }
 
-Attitude make_attitude(const Quaternion& q) { return {q, to_euler(q)}; }
+Attitude make_attitude(const Quaternion& q) {
+  return {q, to_euler(q)};
+}
 
 }  // namespace
 
 std::string EstimatorSettings::validate() const {
   std::ostringstream o;
-  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz)) o << "rate_hz must be a positive number\n";
+  if (!(rate_hz > 0.0) || !std::isfinite(rate_hz))
+    o << "rate_hz must be a positive number\n";
   if (cycles_per_update != 1 && cycles_per_update != 2) {
     o << "cycles_per_update must be 1 (single-cycle) or 2 (double-cycle)\n";
   }
-  if (!(gravity_mps2 > 0.0)) o << "gravity_mps2 must be > 0\n";
-  if (!(min_still_s > 0.0)) o << "min_still_s must be > 0\n";
-  if (!(min_motion_s > 0.0)) o << "min_motion_s must be > 0\n";
-  if (!(min_swing_s >= 0.0)) o << "min_swing_s must be >= 0\n";
-  if (!(max_swing_s > min_swing_s)) o << "max_swing_s must be greater than min_swing_s\n";
-  if (!(max_sample_gap_s > 0.0)) o << "max_sample_gap_s must be > 0\n";
+  if (!(gravity_mps2 > 0.0))
+    o << "gravity_mps2 must be > 0\n";
+  if (!(min_still_s > 0.0))
+    o << "min_still_s must be > 0\n";
+  if (!(min_motion_s > 0.0))
+    o << "min_motion_s must be > 0\n";
+  if (!(preroll_s >= 0.0 && preroll_s <= 0.5))
+    o << "preroll_s must be in [0, 0.5] s\n";
+  if (!(settle_s >= 0.0 && settle_s < min_still_s)) {
+    o << "settle_s must be >= 0 and shorter than min_still_s\n";
+  }
+  if (!(min_swing_s >= 0.0))
+    o << "min_swing_s must be >= 0\n";
+  if (!(max_swing_s > min_swing_s))
+    o << "max_swing_s must be greater than min_swing_s\n";
+  if (!(max_sample_gap_s > 0.0))
+    o << "max_sample_gap_s must be > 0\n";
   if (rate_hz > 0.0 && max_sample_gap_s * rate_hz < 1.0) {
     o << "max_sample_gap_s is shorter than one sample period at rate_hz\n";
   }
   const std::string g = gyro_detector.validate();
-  if (!g.empty()) o << g << '\n';
+  if (!g.empty())
+    o << g << '\n';
   const std::string h = shoe_detector.validate();
-  if (!h.empty()) o << h << '\n';
+  if (!h.empty())
+    o << h << '\n';
   std::string msg = o.str();
-  if (!msg.empty()) msg.pop_back();
+  if (!msg.empty())
+    msg.pop_back();
   return msg;
 }
 
 StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
     : s_(settings), detector_(GyroPhaseDetector(settings.gyro_detector)) {
   const std::string err = s_.validate();
-  if (!err.empty()) throw std::invalid_argument("estimator settings: " + err);
+  if (!err.empty())
+    throw std::invalid_argument("estimator settings: " + err);
   if (s_.detector == DetectorKind::kShoe) {
     detector_ = ShoeDetector(s_.shoe_detector, s_.rate_hz);
   }
   min_still_n_ = samples_for(s_.min_still_s, s_.rate_hz);
   min_motion_n_ = samples_for(s_.min_motion_s, s_.rate_hz);
-  max_seg_n_ = samples_for(s_.max_swing_s, s_.rate_hz) * static_cast<std::size_t>(s_.cycles_per_update) +
-               1;
+  settle_n_ = std::min<std::size_t>(static_cast<std::size_t>(std::round(s_.settle_s * s_.rate_hz)),
+                                    min_still_n_ - 1);
+  preroll_n_ = static_cast<std::size_t>(std::round(s_.preroll_s * s_.rate_hz));
+  max_seg_n_ =
+      samples_for(s_.max_swing_s, s_.rate_hz) * static_cast<std::size_t>(s_.cycles_per_update) + 1;
   seg_.reserve(max_seg_n_ + min_still_n_ + 1);
   qu_.reserve(max_seg_n_ + 1);
   v_.reserve(max_seg_n_ + 1);
@@ -76,7 +103,8 @@ StrideEstimator::Output StrideEstimator::feed(const ImuSample& sample) {
   const ImuSample checked = check_sample(sample);
   std::optional<LabelledSample> ls =
       std::visit([&](auto& d) { return d.push(checked); }, detector_);
-  if (ls) process(*ls);
+  if (ls)
+    process(*ls);
   return {out_strides_, out_traj_};
 }
 
@@ -84,7 +112,18 @@ StrideEstimator::Output StrideEstimator::finish() {
   out_strides_.clear();
   out_traj_.clear();
   std::vector<LabelledSample> rest = std::visit([](auto& d) { return d.flush(); }, detector_);
-  for (const LabelledSample& ls : rest) process(ls);
+  for (const LabelledSample& ls : rest)
+    process(ls);
+  if (state_ == State::kStance) {
+    for (const StanceEntry& e : recent_) {
+      if (!e.emitted)
+        emit_stance_point(e.b);
+    }
+    recent_.clear();
+    for (const Buffered& p : pending_)
+      emit_stance_point(p);
+    pending_.clear();
+  }
   return {out_strides_, out_traj_};
 }
 
@@ -96,7 +135,8 @@ ImuSample StrideEstimator::check_sample(const ImuSample& in) {
   if (!std::isfinite(s.t_s) || !s.omega_b.allFinite() || !s.f_b.allFinite()) {
     s.flags |= kNonFinite;
   }
-  if (!std::isfinite(s.t_s)) s.t_s = have_prev_ ? prev_t_ : 0.0;
+  if (!std::isfinite(s.t_s))
+    s.t_s = have_prev_ ? prev_t_ : 0.0;
   if (have_prev_) {
     const double dt = s.t_s - prev_t_;
     if (dt < 0.0) {
@@ -107,8 +147,10 @@ ImuSample StrideEstimator::check_sample(const ImuSample& in) {
     }
   }
   if ((s.flags & (kNonFinite | kMissingChannel)) != 0) {
-    if (!s.omega_b.allFinite() || (s.flags & kMissingChannel) != 0) s.omega_b = last_good_omega_;
-    if (!s.f_b.allFinite() || (s.flags & kMissingChannel) != 0) s.f_b = last_good_f_;
+    if (!s.omega_b.allFinite() || (s.flags & kMissingChannel) != 0)
+      s.omega_b = last_good_omega_;
+    if (!s.f_b.allFinite() || (s.flags & kMissingChannel) != 0)
+      s.f_b = last_good_f_;
   } else {
     last_good_omega_ = s.omega_b;
     last_good_f_ = s.f_b;
@@ -117,14 +159,22 @@ ImuSample StrideEstimator::check_sample(const ImuSample& in) {
   prev_t_ = s.t_s;
 
   const std::uint32_t f = s.flags;
-  if ((f & kSaturated) != 0) ++counters_.saturated;
-  if ((f & kCounterGap) != 0) ++counters_.counter_gaps;
-  if ((f & kTempOutOfRange) != 0) ++counters_.temp_out_of_range;
-  if ((f & kTempUnknown) != 0) ++counters_.temp_unknown;
-  if ((f & kNonFinite) != 0) ++counters_.non_finite;
-  if ((f & kTimeBackwards) != 0) ++counters_.time_backwards;
-  if ((f & kTimeJump) != 0) ++counters_.time_jumps;
-  if ((f & kMissingChannel) != 0) ++counters_.missing_channel;
+  if ((f & kSaturated) != 0)
+    ++counters_.saturated;
+  if ((f & kCounterGap) != 0)
+    ++counters_.counter_gaps;
+  if ((f & kTempOutOfRange) != 0)
+    ++counters_.temp_out_of_range;
+  if ((f & kTempUnknown) != 0)
+    ++counters_.temp_unknown;
+  if ((f & kNonFinite) != 0)
+    ++counters_.non_finite;
+  if ((f & kTimeBackwards) != 0)
+    ++counters_.time_backwards;
+  if ((f & kTimeJump) != 0)
+    ++counters_.time_jumps;
+  if ((f & kMissingChannel) != 0)
+    ++counters_.missing_channel;
   return s;
 }
 
@@ -140,9 +190,9 @@ void StrideEstimator::process(const LabelledSample& ls) {
       if (candidate_.size() >= min_still_n_) {
         stance_seg_origin_index_ = candidate_.front().index;
         stance_p_seg_.setZero();
-        begin_stance(candidate_.front());
-        for (std::size_t i = 1; i < candidate_.size(); ++i) add_to_stance(candidate_[i]);
-        for (const Buffered& c : candidate_) emit_stance_point(c);
+        begin_stance(candidate_.front(), true);
+        for (std::size_t i = 1; i < candidate_.size(); ++i)
+          add_to_stance(candidate_[i], true);
         candidate_.clear();
         state_ = State::kStance;
       }
@@ -160,19 +210,48 @@ void StrideEstimator::process(const LabelledSample& ls) {
   }
 }
 
-void StrideEstimator::begin_stance(const Buffered& b) {
+void StrideEstimator::begin_stance(const Buffered& b, bool use_accel, bool emitted) {
   f_sum_.setZero();
   f_count_ = 0;
+  recent_.clear();
   stance_onset_t_ = b.s.t_s;
   stance_reasons_ = 0;
-  add_to_stance(b);
+  add_to_stance(b, use_accel, emitted);
 }
 
-void StrideEstimator::add_to_stance(const Buffered& b) {
-  f_sum_ += b.s.f_b;
-  ++f_count_;
+// A foot-flat sample. The newest preroll_n_ + 1 of them wait in recent_: the motion may have
+// begun among them before the detector said so, so a heel-off starts the integration at the
+// oldest of them, and they enter the accelerometer mean (if use_accel) and the trajectory
+// (if not emitted yet) only once they are older.
+void StrideEstimator::add_to_stance(const Buffered& b, bool use_accel, bool emitted) {
   stance_reasons_ |= reasons_of(b.s.flags);
-  last_still_ = b;
+  recent_.push_back({b, use_accel, emitted});
+  if (recent_.size() <= preroll_n_ + 1)
+    return;
+  const StanceEntry& old = recent_.front();
+  if (old.use_accel) {
+    f_sum_ += old.b.s.f_b;
+    ++f_count_;
+  }
+  if (!old.emitted)
+    emit_stance_point(old.b);
+  recent_.pop_front();
+}
+
+// The foot-flat's mean specific force: the settled samples, or the recent ones while there
+// are no older ones.
+Eigen::Vector3d StrideEstimator::stance_mean_f() const {
+  if (f_count_ > 0)
+    return f_sum_ / static_cast<double>(f_count_);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  std::size_t n = 0;
+  for (const StanceEntry& e : recent_) {
+    if (e.use_accel || n == 0) {
+      sum += e.b.s.f_b;
+      ++n;
+    }
+  }
+  return n > 0 ? Eigen::Vector3d(sum / static_cast<double>(n)) : Eigen::Vector3d(0, 0, 1);
 }
 
 void StrideEstimator::on_still_in_stance(const Buffered& b) {
@@ -180,40 +259,45 @@ void StrideEstimator::on_still_in_stance(const Buffered& b) {
     // A motion shorter than min_motion_s: noise or a shuffle, not a heel-off. Its samples
     // stay part of the foot-flat (but not of the accelerometer mean: they were moving).
     ++counters_.ignored_motions;
-    for (const Buffered& p : pending_) {
-      stance_reasons_ |= reasons_of(p.s.flags);
-      emit_stance_point(p);
-    }
+    for (const Buffered& p : pending_)
+      add_to_stance(p, false, false);
     pending_.clear();
   }
-  add_to_stance(b);
-  emit_stance_point(b);
+  add_to_stance(b, true, false);
 }
 
 void StrideEstimator::on_moving_in_stance(const Buffered& b) {
   pending_.push_back(b);
-  if (pending_.size() >= min_motion_n_) start_motion();
+  if (pending_.size() >= min_motion_n_)
+    start_motion();
 }
 
-// Heel-off: align on the foot-flat's mean accelerometer and start the interval at k = 0,
-// the last foot-flat sample.
+// Heel-off: align on the foot-flat's mean accelerometer and start the interval at k = 0, the
+// oldest of the recent foot-flat samples.
 void StrideEstimator::start_motion() {
-  const Eigen::Vector3d f_mean = f_sum_ / static_cast<double>(std::max<std::size_t>(1, f_count_));
+  const Quaternion q0 = tilt_with_heading(stance_mean_f());
+  zero_heading_ = false;
   seg_.clear();
   inner_ff_.clear();
   inner_heel_off_.clear();
   inner_stance_ = false;
   still_run_ = 0;
   motion_run_ = 0;
-  Buffered k0 = last_still_;
-  k0.q = tilt_with_heading(f_mean);
-  zero_heading_ = false;
-  seg_.push_back(k0);
   seg_reasons_ = stance_reasons_;
   state_ = State::kMotion;
+  Buffered k0 = recent_.front().b;
+  if (!recent_.front().emitted)
+    emit_stance_point(k0);  // k = 0 belongs to the foot-flat
+  k0.q = q0;
+  seg_.push_back(k0);
+  for (std::size_t i = 1; i < recent_.size(); ++i)
+    append_propagated(recent_[i].b);
+  heel_off_k_ = recent_.size();  // the first sample the detector called moving
+  recent_.clear();
   std::vector<Buffered> pend;
   pend.swap(pending_);
-  for (const Buffered& p : pend) append_propagated(p);
+  for (const Buffered& p : pend)
+    append_propagated(p);
 }
 
 // Eq. (3): q_{k+1} = exp(Ω T) q_k with T = t_{k+1} - t_k and, by default, the mean rate of
@@ -221,8 +305,8 @@ void StrideEstimator::start_motion() {
 void StrideEstimator::append_propagated(const Buffered& b) {
   const Buffered& prev = seg_.back();
   const double dt = std::max(0.0, b.s.t_s - prev.s.t_s);
-  const Eigen::Vector3d w = s_.midpoint_rate ? Eigen::Vector3d(0.5 * (prev.s.omega_b + b.s.omega_b))
-                                             : prev.s.omega_b;
+  const Eigen::Vector3d w =
+      s_.midpoint_rate ? Eigen::Vector3d(0.5 * (prev.s.omega_b + b.s.omega_b)) : prev.s.omega_b;
   Buffered nb = b;
   nb.q = normalized(propagate(prev.q, w, dt));
   seg_.push_back(nb);
@@ -239,7 +323,7 @@ void StrideEstimator::on_sample_in_motion(const Buffered& b, bool still) {
     // D = 2: the intermediate foot-flat is integrated through; wait for its heel-off.
     motion_run_ = still ? 0 : motion_run_ + 1;
     if (motion_run_ >= min_motion_n_) {
-      inner_heel_off_.push_back(seg_.size() - 1 - motion_run_);
+      inner_heel_off_.push_back(seg_.size() - motion_run_);
       inner_stance_ = false;
       motion_run_ = 0;
       still_run_ = 0;
@@ -247,7 +331,8 @@ void StrideEstimator::on_sample_in_motion(const Buffered& b, bool still) {
     return;
   }
   still_run_ = still ? still_run_ + 1 : 0;
-  if (still_run_ < min_still_n_) return;
+  if (still_run_ < min_still_n_)
+    return;
   const std::size_t m = seg_.size() - still_run_;  // onset of the foot-flat: k = M
   if (static_cast<int>(inner_ff_.size()) + 1 < s_.cycles_per_update) {
     inner_ff_.push_back(m);
@@ -283,26 +368,35 @@ void StrideEstimator::drop_interval() {
   state_ = State::kWaitStill;
 }
 
-void StrideEstimator::end_interval(std::size_t m) {
+// Ends the integration interval. `onset` is the index of the detected foot-flat onset; the
+// integration itself runs on to the last sample of the confirmation window, k = M (the
+// paper's T = M T_s), where the foot is at rest for certain: the end reference is measured
+// there, so that the SLERP spreads only the drift, not the last rotation of the foot as it
+// settles, and null velocity holds there exactly.
+void StrideEstimator::end_interval(std::size_t onset) {
+  const std::size_t m = seg_.size() - 1;
   const Buffered& b0 = seg_.front();
-  const Buffered& bm = seg_[m];
   const double t0 = b0.s.t_s;
-  const double tm = bm.s.t_s;
-  const double span = tm - t0;
+  const double span = seg_[m].s.t_s - t0;
+  auto rho_of = [&](std::size_t k) {
+    return span > 0.0 ? (seg_[k].s.t_s - t0) / span
+                      : static_cast<double>(k) / static_cast<double>(m);
+  };
 
-  // The new foot-flat's first min_still samples: the measured tilt at the end.
+  // The measured tilt at the end: the confirmation window, less its settling samples.
   Eigen::Vector3d f_end = Eigen::Vector3d::Zero();
-  for (std::size_t k = m; k < seg_.size(); ++k) f_end += seg_[k].s.f_b;
-  f_end /= static_cast<double>(seg_.size() - m);
+  for (std::size_t k = onset + settle_n_; k <= m; ++k)
+    f_end += seg_[k].s.f_b;
+  f_end /= static_cast<double>(m + 1 - onset - settle_n_);
 
   // End reference and error quaternion, eq. (7): q^e = q_ref ⊗ q_M^-1.
-  const Quaternion q_m = normalized(bm.q);
+  const Quaternion q_m = normalized(seg_[m].q);
   heading_src_ = q_m;
-  const Quaternion q_ref = s_.end_reference == EndReference::kStartAttitude
-                               ? b0.q
-                               : tilt_with_heading(f_end);
+  const Quaternion q_ref =
+      s_.end_reference == EndReference::kStartAttitude ? b0.q : tilt_with_heading(f_end);
   Quaternion qe = q_ref * conjugate(q_m);
-  if (qe.q0 < 0.0) qe = -qe;  // the short way round
+  if (qe.q0 < 0.0)
+    qe = -qe;  // the short way round
   const double correction = rotation_angle(qe);
 
   // Eqs. (8, 9): q^u_k = q^i_k ⊗ q_k, q^i_k = SLERP from [1,0,0,0] to q^e at ρ_k. The paper's
@@ -310,13 +404,7 @@ void StrideEstimator::end_interval(std::size_t m) {
   // stays right when samples are unevenly spaced.
   qu_.resize(m + 1);
   for (std::size_t k = 0; k <= m; ++k) {
-    if (!s_.slerp) {
-      qu_[k] = seg_[k].q;
-      continue;
-    }
-    const double rho = span > 0.0 ? (seg_[k].s.t_s - t0) / span
-                                  : static_cast<double>(k) / static_cast<double>(m);
-    qu_[k] = normalized(slerp_from_identity(qe, rho) * seg_[k].q);
+    qu_[k] = s_.slerp ? normalized(slerp_from_identity(qe, rho_of(k)) * seg_[k].q) : seg_[k].q;
   }
 
   // Eq. (5): gravity-compensated acceleration in R; eq. (6) by the trapezoidal rule, with
@@ -328,53 +416,59 @@ void StrideEstimator::end_interval(std::size_t m) {
   Eigen::Vector3d a_prev = rotate_to_ref(qu_[0], seg_[0].s.f_b) - g_r;
   for (std::size_t k = 1; k <= m; ++k) {
     const Eigen::Vector3d a_k = rotate_to_ref(qu_[k], seg_[k].s.f_b) - g_r;
-    const double dt = seg_[k].s.t_s - seg_[k - 1].s.t_s;
-    v_[k] = v_[k - 1] + 0.5 * dt * (a_prev + a_k);
+    v_[k] = v_[k - 1] + 0.5 * (seg_[k].s.t_s - seg_[k - 1].s.t_s) * (a_prev + a_k);
     a_prev = a_k;
   }
   const Eigen::Vector3d v_end = v_[m];
   p_[0].setZero();
   for (std::size_t k = 1; k <= m; ++k) {
-    const double frac = span > 0.0 ? (seg_[k].s.t_s - t0) / span
-                                   : static_cast<double>(k) / static_cast<double>(m);
-    v_[k] -= frac * v_end;
-    const double dt = seg_[k].s.t_s - seg_[k - 1].s.t_s;
-    p_[k] = p_[k - 1] + 0.5 * dt * (v_[k - 1] + v_[k]);
+    v_[k] -= rho_of(k) * v_end;
+    p_[k] = p_[k - 1] + 0.5 * (seg_[k].s.t_s - seg_[k - 1].s.t_s) * (v_[k - 1] + v_[k]);
   }
 
-  // Strides: one per gait cycle in the interval, each from a foot-flat onset to the next.
-  std::vector<std::size_t> starts{0}, ends, heel_offs{0};
+  // Strides: one per gait cycle in the interval, from a foot-flat onset to the next. The
+  // times are the detected onsets; positions and attitudes are taken where the foot is at
+  // rest (the end of the interval for the last stride).
+  struct Bounds {
+    std::size_t start, heel_off, end_time, end_state;
+  };
+  std::vector<Bounds> bounds;
+  std::size_t start = 0, heel_off = heel_off_k_;
   for (std::size_t i = 0; i < inner_ff_.size(); ++i) {
-    ends.push_back(inner_ff_[i]);
-    starts.push_back(inner_ff_[i]);
-    heel_offs.push_back(inner_heel_off_[i]);
+    bounds.push_back({start, heel_off, inner_ff_[i], inner_ff_[i]});
+    start = inner_ff_[i];
+    heel_off = inner_heel_off_[i];
   }
-  ends.push_back(m);
-  for (std::size_t i = 0; i < ends.size(); ++i) {
-    const std::size_t ks = starts[i], ke = ends[i], kh = heel_offs[i];
+  bounds.push_back({start, heel_off, onset, m});
+  for (std::size_t i = 0; i < bounds.size(); ++i) {
+    const Bounds& bd = bounds[i];
     StrideResult r;
     r.index = stride_index_++;
-    r.t_start_s = i == 0 ? stance_onset_t_ : seg_[ks].s.t_s;
-    r.t_heel_off_s = seg_[kh].s.t_s;
-    r.t_end_s = seg_[ke].s.t_s;
+    r.t_start_s = i == 0 ? stance_onset_t_ : seg_[bd.start].s.t_s;
+    r.t_heel_off_s = seg_[bd.heel_off].s.t_s;
+    r.t_end_s = seg_[bd.end_time].s.t_s;
     r.duration_s = r.t_end_s - r.t_start_s;
     r.stance_s = r.t_heel_off_s - r.t_start_s;
     r.swing_s = r.t_end_s - r.t_heel_off_s;
-    r.displacement_r = p_[ke] - p_[ks];
+    r.displacement_r = p_[bd.end_state] - p_[bd.start];
     r.length_m = r.displacement_r.head<2>().norm();
-    r.heading_change_rad = wrap_angle(to_euler(qu_[ke])[2] - to_euler(qu_[ks])[2]);
+    r.heading_change_rad = wrap_angle(to_euler(qu_[bd.end_state])[2] - to_euler(qu_[bd.start])[2]);
     double zmax = 0.0;
-    for (std::size_t k = ks; k <= ke; ++k) zmax = std::max(zmax, p_[k].z() - p_[ks].z());
+    for (std::size_t k = bd.start; k <= bd.end_state; ++k) {
+      zmax = std::max(zmax, p_[k].z() - p_[bd.start].z());
+    }
     r.max_clearance_m = zmax;
     r.speed_mps = r.duration_s > 0.0 ? r.length_m / r.duration_s : 0.0;
-    r.attitude_end = make_attitude(qu_[ke]);
-    r.position_end_r = p_origin_r_ + p_[ke];
+    r.attitude_end = make_attitude(qu_[bd.end_state]);
+    r.position_end_r = p_origin_r_ + p_[bd.end_state];
     r.slerp_correction_rad = correction;
     r.reasons = seg_reasons_;
-    if (r.swing_s < s_.min_swing_s) r.reasons |= kTooShort;
-    r.n_samples = static_cast<std::uint32_t>(ke - kh + 1);
+    if (r.swing_s < s_.min_swing_s)
+      r.reasons |= kTooShort;
+    r.n_samples = static_cast<std::uint32_t>(bd.end_time - bd.heel_off + 1);
     ++counters_.strides;
-    if (!r.valid()) ++counters_.invalid_strides;
+    if (!r.valid())
+      ++counters_.invalid_strides;
     out_strides_.push_back(r);
   }
 
@@ -388,27 +482,27 @@ void StrideEstimator::end_interval(std::size_t m) {
       tp.p_r = p_origin_r_ + p_[k];
       tp.p_seg_r = p_[k];
       tp.seg_origin_index = b0.index;
-      tp.moving = true;
+      tp.moving = k < onset;
       out_traj_.push_back(tp);
     }
   }
   attitude_ = make_attitude(qu_[m]);
 
-  // The next foot-flat starts at k = M. Its heading comes from the corrected end attitude.
+  // The new foot-flat began at the onset; its heading comes from the corrected end attitude.
+  // Until the next heel-off its samples belong to this interval (they are at its end
+  // position) for the per-interval position error of §2.5.
   heading_src_ = qu_[m];
+  stance_seg_origin_index_ = b0.index;
+  stance_p_seg_ = p_[m];
   p_origin_r_ += p_[m];
-  const std::uint64_t origin_index = b0.index;
-  const Eigen::Vector3d p_seg_end = p_[m];
-  std::vector<Buffered> tail(seg_.begin() + static_cast<std::ptrdiff_t>(m), seg_.end());
+  // Its samples up to M were reported as part of this interval already.
+  begin_stance(seg_[onset], /*use_accel=*/settle_n_ == 0, /*emitted=*/true);
+  for (std::size_t k = onset + 1; k <= m; ++k) {
+    add_to_stance(seg_[k], k >= onset + settle_n_, true);
+  }
+  stance_reasons_ = 0;  // they were counted in this interval
   seg_.clear();
   state_ = State::kStance;
-  // Until the next heel-off the foot-flat's samples belong to this interval (they are at
-  // its end position) for the per-interval position error of §2.5.
-  stance_seg_origin_index_ = origin_index;
-  stance_p_seg_ = p_seg_end;
-  begin_stance(tail.front());
-  for (std::size_t k = 1; k < tail.size(); ++k) add_to_stance(tail[k]);
-  for (std::size_t k = 1; k < tail.size(); ++k) emit_stance_point(tail[k]);
 }
 
 // Roll and pitch from the mean specific force at rest, f_b = A(q) [0, 0, g] (eqs. 4, 5):
@@ -422,13 +516,14 @@ Quaternion StrideEstimator::tilt_with_heading(const Eigen::Vector3d& f) const {
 }
 
 Quaternion StrideEstimator::stance_attitude() const {
-  return tilt_with_heading(f_sum_ / static_cast<double>(std::max<std::size_t>(1, f_count_)));
+  return tilt_with_heading(stance_mean_f());
 }
 
 void StrideEstimator::emit_stance_point(const Buffered& b) {
   const Quaternion q = stance_attitude();
   attitude_ = make_attitude(q);
-  if (!s_.emit_trajectory) return;
+  if (!s_.emit_trajectory)
+    return;
   TrajectoryPoint tp;
   tp.sample_index = b.index;
   tp.t_s = b.s.t_s;

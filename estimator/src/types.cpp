@@ -19,7 +19,8 @@ std::string stride_reason_string(std::uint32_t reasons) {
   std::string out;
   for (const auto& w : kWords) {
     if ((reasons & w.bit) != 0) {
-      if (!out.empty()) out += ',';
+      if (!out.empty())
+        out += ',';
       out += w.word;
     }
   }

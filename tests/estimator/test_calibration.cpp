@@ -33,8 +33,9 @@ RawSample raw_at(double temp, const Eigen::Vector3d& gyro, const Eigen::Vector3d
 CalibrationTable three_points() {
   CalibrationTable t;
   // Given out of order: set_points sorts.
-  const std::string err = t.set_points({point(35, 3.0, 0.3, 30.0, -1.0), point(15, 1.0, 0.1, 10.0, 1.0),
-                                        point(25, 2.0, 0.2, 20.0, 0.0)});
+  const std::string err =
+      t.set_points({point(35, 3.0, 0.3, 30.0, -1.0), point(15, 1.0, 0.1, 10.0, 1.0),
+                    point(25, 2.0, 0.2, 20.0, 0.0)});
   EXPECT_EQ(err, "");
   return t;
 }
@@ -51,8 +52,8 @@ TEST(Calibration, InvertsTheSensorModelWithAFullMatrix) {
   Calibrator cal(t);
   const Eigen::Vector3d w(0.5, -2.0, 3.0), a(0.3, 2.0, 9.81);
   // Eq. (10) without noise, then its inverse.
-  const ImuSample s = cal.apply(raw_at(31.0, p.gyro_scale * w + p.gyro_bias,
-                                       p.accel_scale * a + p.accel_bias));
+  const ImuSample s =
+      cal.apply(raw_at(31.0, p.gyro_scale * w + p.gyro_bias, p.accel_scale * a + p.accel_bias));
   EXPECT_LT((s.omega_b - w).norm(), 1e-12);
   EXPECT_LT((s.f_b - a).norm(), 1e-12);
   EXPECT_EQ(s.flags, kSampleOk);  // a single point is "calibrated at T_ref": never flagged
@@ -112,8 +113,7 @@ TEST(Calibration, RejectsBadTablesInWords) {
             std::string::npos);
   EXPECT_NE(t.set_points({point(25, 0.0, 0, 1, 0)}).find("gyro scale matrix is singular"),
             std::string::npos);
-  EXPECT_NE(t.set_points({point(25, 1, std::nan(""), 1, 0)}).find("non-finite"),
-            std::string::npos);
+  EXPECT_NE(t.set_points({point(25, 1, std::nan(""), 1, 0)}).find("non-finite"), std::string::npos);
   // A failed set_points leaves the table as it was (the default identity point).
   ASSERT_EQ(t.points().size(), 1u);
   EXPECT_EQ(t.points()[0].gyro_scale, Eigen::Matrix3d::Identity());
@@ -122,7 +122,8 @@ TEST(Calibration, RejectsBadTablesInWords) {
 TEST(Calibration, UnitConversion) {
   constexpr double kDegPerRad = 180.0 / 3.14159265358979323846;
   Calibrator cal(CalibrationTable::unit_conversion(kDegPerRad, 1.0 / 9.81));
-  const ImuSample s = cal.apply(raw_at(25.0, Eigen::Vector3d(90.0, 0, 0), Eigen::Vector3d(0, 0, 1.0)));
+  const ImuSample s =
+      cal.apply(raw_at(25.0, Eigen::Vector3d(90.0, 0, 0), Eigen::Vector3d(0, 0, 1.0)));
   EXPECT_NEAR(s.omega_b.x(), 3.14159265358979323846 / 2, 1e-12);
   EXPECT_NEAR(s.f_b.z(), 9.81, 1e-12);
 }

@@ -23,8 +23,8 @@ Eigen::Vector3d random_vec(std::mt19937_64& rng, double scale) {
 
 // q and -q are the same rotation.
 void expect_same_rotation(const Quaternion& a, const Quaternion& b, double tol) {
-  EXPECT_LT(angle_between(a, b), tol) << "a = " << a.coeffs().transpose()
-                                      << ", b = " << b.coeffs().transpose();
+  EXPECT_LT(angle_between(a, b), tol)
+      << "a = " << a.coeffs().transpose() << ", b = " << b.coeffs().transpose();
 }
 
 TEST(Quaternion, ProductOfUnitQuaternionsIsUnit) {
@@ -65,8 +65,9 @@ TEST(Quaternion, AttitudeMatrixAgreesWithQuaternionRotation) {
     EXPECT_LT((attitude_matrix(q) * x - via_products).norm(), 1e-12);
     EXPECT_LT((rotate_to_body(q, x) - via_products).norm(), 1e-12);
     EXPECT_LT((rotate_to_ref(q, rotate_to_body(q, x)) - x).norm(), 1e-12);
-    EXPECT_LT((attitude_matrix(q) * attitude_matrix(q).transpose() -
-               Eigen::Matrix3d::Identity()).norm(), 1e-12);
+    EXPECT_LT(
+        (attitude_matrix(q) * attitude_matrix(q).transpose() - Eigen::Matrix3d::Identity()).norm(),
+        1e-12);
   }
 }
 
@@ -97,12 +98,15 @@ TEST(Quaternion, PropagationIsExactForConstantRateAboutABodyAxis) {
   const Quaternion q0 = from_euler(0.0, -30.0 * kDeg, 0.0);
   Quaternion q = q0;
   const Eigen::Vector3d w(90.0 * kDeg, 0.0, 0.0);
-  for (int k = 0; k < 200; ++k) q = propagate(q, w, 1.0 / 200.0);
+  for (int k = 0; k < 200; ++k)
+    q = propagate(q, w, 1.0 / 200.0);
   const Quaternion expected = q0 * from_axis_angle(Eigen::Vector3d::UnitX(), 90.0 * kDeg);
   expect_same_rotation(q, expected, 1e-12);
   // The rotated body X axis stays where the pitch put it; body Y now points along body Z0.
-  EXPECT_LT((rotate_to_ref(q, Eigen::Vector3d::UnitY()) -
-             rotate_to_ref(q0, Eigen::Vector3d::UnitZ())).norm(), 1e-12);
+  EXPECT_LT(
+      (rotate_to_ref(q, Eigen::Vector3d::UnitY()) - rotate_to_ref(q0, Eigen::Vector3d::UnitZ()))
+          .norm(),
+      1e-12);
 }
 
 TEST(Quaternion, SmallAngleExpIsAccurate) {

@@ -21,7 +21,7 @@
 namespace gaitd::est {
 
 struct CalibrationPoint {
-  double temp_c = 25.0;                                    // °C
+  double temp_c = 25.0;                                       // °C
   Eigen::Matrix3d gyro_scale = Eigen::Matrix3d::Identity();   // K_g, raw per rad/s
   Eigen::Vector3d gyro_bias = Eigen::Vector3d::Zero();        // o_g, raw
   Eigen::Matrix3d accel_scale = Eigen::Matrix3d::Identity();  // K_a, raw per m/s²

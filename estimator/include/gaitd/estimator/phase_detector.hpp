@@ -36,10 +36,10 @@ struct LabelledSample {
 };
 
 struct GyroDetectorSettings {
-  int axis = 1;                        // 0 = X, 1 = Y (medio-lateral in the paper), 2 = Z
+  int axis = 1;                          // 0 = X, 1 = Y (medio-lateral in the paper), 2 = Z
   double still_threshold_radps = 0.44;   // 25 °/s: above the paper's largest bias (15 °/s)
   double motion_threshold_radps = 0.70;  // 40 °/s
-  std::string validate() const;        // empty when valid, else what is wrong
+  std::string validate() const;          // empty when valid, else what is wrong
 };
 
 struct ShoeDetectorSettings {

@@ -19,7 +19,7 @@
 namespace gaitd::est {
 
 struct Quaternion {
-  double q0 = 1.0;                 // scalar part
+  double q0 = 1.0;                   // scalar part
   Eigen::Vector3d e{0.0, 0.0, 0.0};  // vector part [q1, q2, q3]
 
   Quaternion() = default;
@@ -44,10 +44,14 @@ inline Quaternion operator*(const Quaternion& a, const Quaternion& b) {
   return {a.q0 * b.q0 - a.e.dot(b.e), a.q0 * b.e + b.q0 * a.e + a.e.cross(b.e)};
 }
 
-inline Quaternion operator-(const Quaternion& a) { return {-a.q0, -a.e}; }
+inline Quaternion operator-(const Quaternion& a) {
+  return {-a.q0, -a.e};
+}
 
 // Eq. (13): |q| = sqrt(q0² + |e|²).
-inline double norm(const Quaternion& q) { return std::sqrt(q.q0 * q.q0 + q.e.squaredNorm()); }
+inline double norm(const Quaternion& q) {
+  return std::sqrt(q.q0 * q.q0 + q.e.squaredNorm());
+}
 
 // Precondition: |q| > 0.
 inline Quaternion normalized(const Quaternion& q) {
@@ -62,7 +66,9 @@ inline Quaternion inverse(const Quaternion& q) {
 }
 
 // Conjugate: the inverse of a unit quaternion.
-inline Quaternion conjugate(const Quaternion& q) { return {q.q0, -q.e}; }
+inline Quaternion conjugate(const Quaternion& q) {
+  return {q.q0, -q.e};
+}
 
 // Eq. (17): [e×], the cross-product matrix.
 inline Eigen::Matrix3d skew(const Eigen::Vector3d& v) {
@@ -166,7 +172,8 @@ inline Quaternion from_euler(double roll, double pitch, double yaw) {
 inline double wrap_angle(double a) {
   constexpr double kPi = 3.14159265358979323846;
   a = std::fmod(a + kPi, 2.0 * kPi);
-  if (a <= 0.0) a += 2.0 * kPi;
+  if (a <= 0.0)
+    a += 2.0 * kPi;
   return a - kPi;
 }
 

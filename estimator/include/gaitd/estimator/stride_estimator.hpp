@@ -18,6 +18,7 @@
 #pragma once
 
 #include <cstdint>
+#include <deque>
 #include <span>
 #include <string>
 #include <variant>
@@ -40,23 +41,29 @@ enum class EndReference {
 };
 
 struct EstimatorSettings {
-  double rate_hz = 200.0;             // nominal sample rate (sizes the detector window), Hz
+  double rate_hz = 200.0;  // nominal sample rate (sizes the detector window), Hz
   DetectorKind detector = DetectorKind::kShoe;
   GyroDetectorSettings gyro_detector;
   ShoeDetectorSettings shoe_detector;
-  int cycles_per_update = 1;          // D: 1 = single-cycle, 2 = double-cycle update
-  bool slerp = true;                  // apply the SLERP correction (8, 9)
+  int cycles_per_update = 1;  // D: 1 = single-cycle, 2 = double-cycle update
+  bool slerp = true;          // apply the SLERP correction (8, 9)
   EndReference end_reference = EndReference::kMeasuredTilt;
-  double gravity_mps2 = 9.81;         // |g_r|, m/s²
-  double min_still_s = 0.05;          // a foot-flat shorter than this is not a foot-flat
-  double min_motion_s = 0.10;         // a motion shorter than this is ignored (noise)
-  double min_swing_s = 0.20;          // a stride whose motion is shorter is invalid (too short)
-  double max_swing_s = 2.50;          // longer motion: dropped as invalid, re-align (bounds memory)
-  double max_sample_gap_s = 0.05;     // larger time step: time jump
-  bool midpoint_rate = true;          // propagate with the mean rate of the two samples
-                                      // bounding each step (second order); false = the
-                                      // paper's ω_k held over [t_k, t_k+1] (eq. 3 as written)
-  bool emit_trajectory = false;       // produce corrected attitude and position per sample
+  double gravity_mps2 = 9.81;      // |g_r|, m/s²
+  double min_still_s = 0.05;       // a foot-flat shorter than this is not a foot-flat
+  double settle_s = 0.025;         // foot-flat samples left out of the accelerometer means
+                                   // after a detected onset (the foot may still settle);
+                                   // must be shorter than min_still_s
+  double preroll_s = 0.025;        // the integration starts this long before the detected
+                                   // heel-off (the foot may start moving before the
+                                   // detector says so)
+  double min_motion_s = 0.10;      // a motion shorter than this is ignored (noise)
+  double min_swing_s = 0.20;       // a stride whose motion is shorter is invalid (too short)
+  double max_swing_s = 2.50;       // longer motion: dropped as invalid, re-align (bounds memory)
+  double max_sample_gap_s = 0.05;  // larger time step: time jump
+  bool midpoint_rate = true;       // propagate with the mean rate of the two samples
+                                   // bounding each step (second order); false = the
+                                   // paper's ω_k held over [t_k, t_k+1] (eq. 3 as written)
+  bool emit_trajectory = false;    // produce corrected attitude and position per sample
 
   // Empty when the settings can be used; otherwise every problem, in words, one per line.
   std::string validate() const;
@@ -127,15 +134,16 @@ class StrideEstimator {
   void append_propagated(const Buffered& b);
   void end_interval(std::size_t m);
   void drop_interval();
-  void begin_stance(const Buffered& b);
-  void add_to_stance(const Buffered& b);
+  void begin_stance(const Buffered& b, bool use_accel, bool emitted = false);
+  void add_to_stance(const Buffered& b, bool use_accel, bool emitted = false);
+  Eigen::Vector3d stance_mean_f() const;
   void emit_stance_point(const Buffered& b);
   Quaternion stance_attitude() const;
   Quaternion tilt_with_heading(const Eigen::Vector3d& f_mean_b) const;
 
   EstimatorSettings s_;
   std::variant<GyroPhaseDetector, ShoeDetector> detector_;
-  std::size_t min_still_n_ = 1, min_motion_n_ = 1, max_seg_n_ = 1;
+  std::size_t min_still_n_ = 1, min_motion_n_ = 1, max_seg_n_ = 1, settle_n_ = 0, preroll_n_ = 0;
   EstimatorCounters counters_;
   State state_ = State::kWaitStill;
 
@@ -151,18 +159,24 @@ class StrideEstimator {
   std::vector<Buffered> pending_;    // moving samples in stance, before heel-off is confirmed
   Eigen::Vector3d f_sum_{0, 0, 0};
   std::size_t f_count_ = 0;
-  Buffered last_still_;
+  struct StanceEntry {
+    Buffered b;
+    bool use_accel = true;  // enters the accelerometer mean
+    bool emitted = false;   // already in the trajectory output
+  };
+  std::deque<StanceEntry> recent_;  // the newest preroll_n_ + 1 foot-flat samples
   double stance_onset_t_ = 0.0;
   std::uint32_t stance_reasons_ = 0;
-  Quaternion heading_src_;           // the attitude whose heading the next alignment keeps
-  bool zero_heading_ = true;         // the first alignment: heading zero
+  Quaternion heading_src_;    // the attitude whose heading the next alignment keeps
+  bool zero_heading_ = true;  // the first alignment: heading zero
 
   // Integration interval: k = 0 .. current, bounded by max_seg_n_.
   std::vector<Buffered> seg_;
   std::uint32_t seg_reasons_ = 0;
-  std::size_t still_run_ = 0;        // consecutive still labels at the end
-  std::size_t motion_run_ = 0;       // consecutive moving labels (inner stance, D = 2)
-  bool inner_stance_ = false;        // D = 2: inside the intermediate foot-flat
+  std::size_t heel_off_k_ = 0;               // index in seg_ of the detected heel-off
+  std::size_t still_run_ = 0;                // consecutive still labels at the end
+  std::size_t motion_run_ = 0;               // consecutive moving labels (inner stance, D = 2)
+  bool inner_stance_ = false;                // D = 2: inside the intermediate foot-flat
   std::vector<std::size_t> inner_ff_;        // D = 2: onsets of intermediate foot-flats
   std::vector<std::size_t> inner_heel_off_;  // D = 2: the heel-offs that follow them
 
@@ -170,7 +184,7 @@ class StrideEstimator {
   std::vector<Quaternion> qu_;
   std::vector<Eigen::Vector3d> v_, p_;
 
-  Eigen::Vector3d p_origin_r_{0, 0, 0};  // position at the start of the interval, in R
+  Eigen::Vector3d p_origin_r_{0, 0, 0};        // position at the start of the interval, in R
   std::uint64_t stance_seg_origin_index_ = 0;  // interval the current foot-flat belongs to
   Eigen::Vector3d stance_p_seg_{0, 0, 0};      // its end position relative to that interval
   std::uint64_t stride_index_ = 0;

@@ -31,25 +31,25 @@ namespace gaitd::est {
 // never throws.
 enum SampleFlag : std::uint32_t {
   kSampleOk = 0,
-  kSaturated = 1u << 0,         // a channel at or beyond its full scale
-  kCounterGap = 1u << 1,        // the sensor's sample counter skipped values before this one
-  kTempOutOfRange = 1u << 2,    // temperature outside the calibration table (clamped)
-  kTempUnknown = 1u << 3,       // no temperature; the table's reference point was used
-  kNonFinite = 1u << 4,         // NaN or infinity in a channel or in the time
-  kTimeBackwards = 1u << 5,     // time stamp earlier than the previous sample's
-  kTimeJump = 1u << 6,          // gap to the previous sample longer than the allowed maximum
-  kMissingChannel = 1u << 7,    // gyro without accelerometer (or the reverse) for this sample
+  kSaturated = 1u << 0,       // a channel at or beyond its full scale
+  kCounterGap = 1u << 1,      // the sensor's sample counter skipped values before this one
+  kTempOutOfRange = 1u << 2,  // temperature outside the calibration table (clamped)
+  kTempUnknown = 1u << 3,     // no temperature; the table's reference point was used
+  kNonFinite = 1u << 4,       // NaN or infinity in a channel or in the time
+  kTimeBackwards = 1u << 5,   // time stamp earlier than the previous sample's
+  kTimeJump = 1u << 6,        // gap to the previous sample longer than the allowed maximum
+  kMissingChannel = 1u << 7,  // gyro without accelerometer (or the reverse) for this sample
 };
 
 // A sample as the sensor delivered it, before calibration.
 struct RawSample {
-  double t_s = 0.0;              // sensor time stamp, s (from the sensor, not a host clock)
-  std::uint32_t counter = 0;     // sensor sample counter (wraps at the protocol's width)
-  bool has_counter = false;      // false when the transport has no counter
-  double temp_c = 0.0;           // sensor temperature, °C
-  bool has_temp = false;         // false when the sensor reports no temperature
-  Eigen::Vector3d gyro{0, 0, 0};   // gyroscope output v_g along B's axes, sensor units
-  Eigen::Vector3d accel{0, 0, 0};  // accelerometer output v_a along B's axes, sensor units
+  double t_s = 0.0;                 // sensor time stamp, s (from the sensor, not a host clock)
+  std::uint32_t counter = 0;        // sensor sample counter (wraps at the protocol's width)
+  bool has_counter = false;         // false when the transport has no counter
+  double temp_c = 0.0;              // sensor temperature, °C
+  bool has_temp = false;            // false when the sensor reports no temperature
+  Eigen::Vector3d gyro{0, 0, 0};    // gyroscope output v_g along B's axes, sensor units
+  Eigen::Vector3d accel{0, 0, 0};   // accelerometer output v_a along B's axes, sensor units
   std::uint32_t flags = kSampleOk;  // SampleFlag bits set by the decoder (e.g. kSaturated)
 };
 
@@ -64,19 +64,19 @@ struct ImuSample {
 
 // Attitude at one instant.
 struct Attitude {
-  Quaternion q;                    // from R onto B (see above), unit norm
+  Quaternion q;                        // from R onto B (see above), unit norm
   Eigen::Vector3d euler_rad{0, 0, 0};  // [roll φ, pitch θ, yaw ψ], rad, Z-Y-X
 };
 
 // Why a stride is not valid. Several reasons may hold at once (bit mask).
 enum StrideReason : std::uint32_t {
   kStrideValid = 0,
-  kTooLong = 1u << 0,        // motion longer than the maximum; samples dropped, re-aligned
-  kTooShort = 1u << 1,       // motion shorter than the minimum swing
+  kTooLong = 1u << 0,   // motion longer than the maximum; samples dropped, re-aligned
+  kTooShort = 1u << 1,  // motion shorter than the minimum swing
   kSensorSaturated = 1u << 2,
   kSampleCounterGap = 1u << 3,
   kTemperatureOutOfRange = 1u << 4,
-  kBadSample = 1u << 5,      // NaN / infinity, or a missing channel
+  kBadSample = 1u << 5,          // NaN / infinity, or a missing channel
   kTimeDiscontinuity = 1u << 6,  // time went backwards or jumped
   kTemperatureUnknown = 1u << 7,
 };
@@ -86,23 +86,23 @@ std::string stride_reason_string(std::uint32_t reasons);
 
 // One stride: from the onset of one foot-flat to the onset of the next.
 struct StrideResult {
-  std::uint64_t index = 0;        // 0, 1, 2, ... in order of completion, per estimator
-  double t_start_s = 0.0;         // onset of the foot-flat that starts the stride, s
-  double t_heel_off_s = 0.0;      // end of that foot-flat (start of the motion), s
-  double t_end_s = 0.0;           // onset of the next foot-flat, s
-  double duration_s = 0.0;        // t_end - t_start, s
-  double stance_s = 0.0;          // foot-flat time: t_heel_off - t_start, s
-  double swing_s = 0.0;           // motion time: t_end - t_heel_off, s
-  double length_m = 0.0;          // horizontal displacement between the two foot-flats, m
+  std::uint64_t index = 0;                  // 0, 1, 2, ... in order of completion, per estimator
+  double t_start_s = 0.0;                   // onset of the foot-flat that starts the stride, s
+  double t_heel_off_s = 0.0;                // end of that foot-flat (start of the motion), s
+  double t_end_s = 0.0;                     // onset of the next foot-flat, s
+  double duration_s = 0.0;                  // t_end - t_start, s
+  double stance_s = 0.0;                    // foot-flat time: t_heel_off - t_start, s
+  double swing_s = 0.0;                     // motion time: t_end - t_heel_off, s
+  double length_m = 0.0;                    // horizontal displacement between the two foot-flats, m
   Eigen::Vector3d displacement_r{0, 0, 0};  // 3-D displacement over the stride, in R, m
-  double heading_change_rad = 0.0;  // yaw(end) - yaw(start), wrapped to (-π, π], rad
-  double max_clearance_m = 0.0;   // highest point of the sensor above its start height, m
-  double speed_mps = 0.0;         // length / duration, m/s
-  Attitude attitude_end;          // corrected attitude at the end foot-flat
+  double heading_change_rad = 0.0;          // yaw(end) - yaw(start), wrapped to (-π, π], rad
+  double max_clearance_m = 0.0;             // highest point of the sensor above its start height, m
+  double speed_mps = 0.0;                   // length / duration, m/s
+  Attitude attitude_end;                    // corrected attitude at the end foot-flat
   Eigen::Vector3d position_end_r{0, 0, 0};  // sensor position at t_end in R, m
-  double slerp_correction_rad = 0.0;  // rotation angle of the error quaternion q^e (eq. 7)
-  std::uint32_t reasons = kStrideValid;  // StrideReason bits; 0 = valid
-  std::uint32_t n_samples = 0;    // samples integrated from heel-off to the end foot-flat
+  double slerp_correction_rad = 0.0;        // rotation angle of the error quaternion q^e (eq. 7)
+  std::uint32_t reasons = kStrideValid;     // StrideReason bits; 0 = valid
+  std::uint32_t n_samples = 0;              // samples integrated from heel-off to the end foot-flat
   bool valid() const { return reasons == kStrideValid; }
 };
 
@@ -110,12 +110,12 @@ struct StrideResult {
 struct TrajectoryPoint {
   std::uint64_t sample_index = 0;  // 0-based index of the sample since the estimator started
   double t_s = 0.0;
-  Quaternion q;                    // corrected attitude (eq. 9), from R onto B
-  Eigen::Vector3d p_r{0, 0, 0};    // position in R, m (origin at the first foot-flat)
-  Eigen::Vector3d p_seg_r{0, 0, 0};  // position relative to the start of its integration
-                                     // interval (the paper's per-stride initial condition), m
+  Quaternion q;                        // corrected attitude (eq. 9), from R onto B
+  Eigen::Vector3d p_r{0, 0, 0};        // position in R, m (origin at the first foot-flat)
+  Eigen::Vector3d p_seg_r{0, 0, 0};    // position relative to the start of its integration
+                                       // interval (the paper's per-stride initial condition), m
   std::uint64_t seg_origin_index = 0;  // sample index where that interval started
-  bool moving = false;             // inside an integration interval (not at foot-flat)
+  bool moving = false;                 // inside an integration interval (not at foot-flat)
 };
 
 }  // namespace gaitd::est

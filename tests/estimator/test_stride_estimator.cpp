@@ -1,0 +1,300 @@
+// End-to-end tests of the strap-down estimator on the paper's simulation (§2.3–3).
+#include "gaitd/estimator/stride_estimator.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "sim_run.hpp"
+
+namespace gaitd::est {
+namespace {
+
+using sim::ImuQuality;
+using sim::kDeg;
+using testing::mixed_table;
+using testing::run_sim;
+
+const sim::SensorModel kModel{};  // thermal model, noise levels do not matter for tables
+
+void expect_all_lengths_near(const testing::SimRun& run, double length, double tol) {
+  ASSERT_FALSE(run.strides.empty());
+  for (const StrideResult& s : run.strides) {
+    EXPECT_TRUE(s.valid()) << "stride " << s.index << ": " << stride_reason_string(s.reasons);
+    EXPECT_NEAR(s.length_m, length, tol) << "stride " << s.index;
+  }
+}
+
+class Noiseless : public ::testing::TestWithParam<DetectorKind> {};
+
+TEST_P(Noiseless, At25CEveryStrideWithin1cmAndAttitudeWithin1Degree) {
+  EstimatorSettings es;
+  es.detector = GetParam();
+  const auto run = run_sim({}, ImuQuality::kNoiseless, 25.0, kModel.table({25.0}), es);
+  EXPECT_GE(run.strides.size(), 21u);
+  EXPECT_LE(run.strides.size(), 23u);
+  expect_all_lengths_near(run, 1.10, 0.01);
+  EXPECT_LT(run.metrics.rmse_theta_rad, 1.0 * kDeg);
+  EXPECT_LT(run.metrics.rmse_d_m, 0.01);
+  EXPECT_GT(run.metrics.n_attitude, 5000u);  // nearly every sample of the 30 s walk
+  for (const StrideResult& s : run.strides) {
+    if (s.index == 0) {
+      // The walk starts in the middle of a foot-flat: the first stride starts at t = 0.
+      EXPECT_EQ(s.t_start_s, 0.0);
+      continue;
+    }
+    EXPECT_NEAR(s.duration_s, 1.32, 0.02);
+    EXPECT_NEAR(s.heading_change_rad, 0.0, 0.2 * kDeg);
+    EXPECT_NEAR(s.attitude_end.euler_rad[1], -30.0 * kDeg, 0.1 * kDeg);  // foot-flat pitch
+    EXPECT_NEAR(s.max_clearance_m, 0.12, 0.01);
+    EXPECT_NEAR(s.speed_mps, 1.10 / 1.32, 0.02);
+    EXPECT_NEAR(s.stance_s + s.swing_s, s.duration_s, 1e-9);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Detectors, Noiseless,
+                         ::testing::Values(DetectorKind::kShoe, DetectorKind::kGyro),
+                         [](const auto& i) {
+                           return std::string(i.param == DetectorKind::kShoe ? "shoe" : "gyro");
+                         });
+
+TEST(StrideEstimator, StridesAreConsecutiveAndPositionsAdd) {
+  const auto run = run_sim({}, ImuQuality::kNoiseless, 25.0, kModel.table({25.0}), {});
+  for (std::size_t i = 1; i < run.strides.size(); ++i) {
+    EXPECT_EQ(run.strides[i].index, run.strides[i - 1].index + 1);
+    EXPECT_DOUBLE_EQ(run.strides[i].t_start_s, run.strides[i - 1].t_end_s);
+    EXPECT_LT((run.strides[i].position_end_r -
+               (run.strides[i - 1].position_end_r + run.strides[i].displacement_r))
+                  .norm(),
+              1e-9);
+  }
+  // The walk goes along +X of R.
+  EXPECT_NEAR(run.strides.back().position_end_r.x(), 1.10 * static_cast<double>(run.strides.size()),
+              0.05);
+}
+
+// The paper (§3–4): under the gyroscope's thermal mismatch SLERP lowers the orientation error.
+TEST(StrideEstimator, SlerpLowersOrientationErrorUnderGyroMismatch) {
+  for (const int cycles : {1, 2}) {
+    EstimatorSettings es;
+    es.cycles_per_update = cycles;
+    es.end_reference = EndReference::kStartAttitude;  // the paper's assumption
+    es.detector = DetectorKind::kGyro;
+    const CalibrationTable set2 = mixed_table(kModel, 25.0, 35.0);  // gyro calibrated at 25 °C
+    es.slerp = true;
+    const auto with = run_sim({}, ImuQuality::kHigh, 35.0, set2, es, 3);
+    es.slerp = false;
+    const auto without = run_sim({}, ImuQuality::kHigh, 35.0, set2, es, 3);
+    EXPECT_LT(with.metrics.rmse_theta_rad, without.metrics.rmse_theta_rad) << cycles << " cycle(s)";
+    EXPECT_LT(with.metrics.rmse_d_m, without.metrics.rmse_d_m) << cycles << " cycle(s)";
+    RecordProperty("rmse_theta_deg_slerp_" + std::to_string(cycles),
+                   std::to_string(with.metrics.rmse_theta_rad / kDeg));
+    RecordProperty("rmse_theta_deg_noslerp_" + std::to_string(cycles),
+                   std::to_string(without.metrics.rmse_theta_rad / kDeg));
+  }
+}
+
+TEST(StrideEstimator, DoubleCycleUpdateReportsEveryStride) {
+  EstimatorSettings es;
+  es.cycles_per_update = 2;
+  const auto single = run_sim({}, ImuQuality::kNoiseless, 25.0, kModel.table({25.0}), {});
+  const auto dbl = run_sim({}, ImuQuality::kNoiseless, 25.0, kModel.table({25.0}), es);
+  // Strides come in pairs; the last odd one has no partner.
+  EXPECT_GE(dbl.strides.size() + 1, single.strides.size());
+  EXPECT_EQ(dbl.strides.size() % 2, 0u);
+  expect_all_lengths_near(dbl, 1.10, 0.02);
+  for (std::size_t i = 0; i + 1 < dbl.strides.size(); i += 2) {
+    EXPECT_DOUBLE_EQ(dbl.strides[i].slerp_correction_rad, dbl.strides[i + 1].slerp_correction_rad);
+  }
+}
+
+TEST(StrideEstimator, TurningWalkKeepsHeadingWithMeasuredTiltReference) {
+  sim::TrajectorySettings ts;
+  ts.heading_change_rad = 10.0 * kDeg;
+  EstimatorSettings es;  // default end reference: measured tilt with propagated heading
+  const auto run = run_sim(ts, ImuQuality::kHigh, 25.0, kModel.table({25.0}), es, 5);
+  expect_all_lengths_near(run, 1.10, 0.03);
+  for (const StrideResult& s : run.strides) {
+    EXPECT_NEAR(s.heading_change_rad, 10.0 * kDeg, 1.0 * kDeg) << "stride " << s.index;
+  }
+  // The start-attitude reference (the paper's, for straight walking) forces the heading back
+  // at every foot-flat, which is wrong when turning.
+  es.end_reference = EndReference::kStartAttitude;
+  const auto paper = run_sim(ts, ImuQuality::kHigh, 25.0, kModel.table({25.0}), es, 5);
+  EXPECT_LT(run.metrics.rmse_theta_rad, paper.metrics.rmse_theta_rad);
+}
+
+TEST(StrideEstimator, TemperatureIndexedTableRemovesThermalError) {
+  EstimatorSettings es;
+  es.detector = DetectorKind::kGyro;  // finds foot-flat under the 25 °C table's 15 °/s bias
+  const auto single = run_sim({}, ImuQuality::kFair, 35.0, kModel.table({25.0}), es, 11);
+  const auto indexed =
+      run_sim({}, ImuQuality::kFair, 35.0, kModel.table({15, 20, 25, 30, 35}), es, 11);
+  EXPECT_LT(indexed.metrics.rmse_theta_rad, single.metrics.rmse_theta_rad);
+  EXPECT_LT(indexed.metrics.rmse_d_m, single.metrics.rmse_d_m);
+  expect_all_lengths_near(indexed, 1.10, 0.05);
+}
+
+// ---- Bad data: counted, an invalid stride with a reason, never a crash. ----
+
+struct Fed {
+  std::vector<StrideResult> strides;
+  EstimatorCounters counters;
+};
+
+// Feeds the noiseless walk, calling mutate(k, sample) on each calibrated sample first.
+template <class F>
+Fed feed_mutated(F mutate, EstimatorSettings es = {}) {
+  const sim::Trajectory traj{sim::TrajectorySettings{}};
+  const sim::SensorModel model{};
+  const sim::Recording rec = sim::simulate(traj, model, 25.0, 1);
+  Calibrator cal(model.table({25.0}));
+  StrideEstimator est(es);
+  Fed out;
+  for (std::size_t k = 0; k < rec.raw.size(); ++k) {
+    ImuSample s = cal.apply(rec.raw[k]);
+    if (!mutate(k, s))
+      continue;  // false: drop the sample
+    const auto o = est.feed(s);
+    out.strides.insert(out.strides.end(), o.strides.begin(), o.strides.end());
+  }
+  const auto o = est.finish();
+  out.strides.insert(out.strides.end(), o.strides.begin(), o.strides.end());
+  out.counters = est.counters();
+  return out;
+}
+
+// The stride whose motion holds time t.
+const StrideResult* stride_at(const Fed& f, double t) {
+  for (const StrideResult& s : f.strides) {
+    if (s.t_start_s <= t && t <= s.t_end_s)
+      return &s;
+  }
+  return nullptr;
+}
+
+// The time of a sample in the middle of the 10th true swing (200 Hz grid).
+double mid_swing_time() {
+  const sim::Trajectory traj{sim::TrajectorySettings{}};
+  const auto onsets = traj.foot_flat_onsets();
+  return std::round((onsets[10] - 0.3) * 200.0) / 200.0;
+}
+
+TEST(BadData, NaNMakesOneStrideInvalid) {
+  const double t_bad = mid_swing_time();
+  const Fed f = feed_mutated([&](std::size_t, ImuSample& s) {
+    if (std::abs(s.t_s - t_bad) < 1e-6)
+      s.omega_b.x() = std::numeric_limits<double>::quiet_NaN();
+    return true;
+  });
+  EXPECT_EQ(f.counters.non_finite, 1u);
+  const StrideResult* bad = stride_at(f, t_bad);
+  ASSERT_NE(bad, nullptr);
+  EXPECT_FALSE(bad->valid());
+  EXPECT_EQ(stride_reason_string(bad->reasons), "bad_sample");
+  for (const StrideResult& s : f.strides) {
+    if (&s == bad)
+      continue;
+    EXPECT_TRUE(s.valid());
+    EXPECT_NEAR(s.length_m, 1.10, 0.01);
+    EXPECT_TRUE(std::isfinite(s.position_end_r.norm()));
+  }
+}
+
+TEST(BadData, FlagsBecomeReasons) {
+  const double t_bad = mid_swing_time();
+  struct C {
+    std::uint32_t flag;
+    const char* reason;
+  };
+  for (const C c :
+       {C{kSaturated, "saturated"}, C{kCounterGap, "counter_gap"},
+        C{kTempOutOfRange, "temperature_out_of_range"}, C{kMissingChannel, "bad_sample"}}) {
+    const Fed f = feed_mutated([&](std::size_t, ImuSample& s) {
+      if (std::abs(s.t_s - t_bad) < 1e-6)
+        s.flags |= c.flag;
+      return true;
+    });
+    const StrideResult* bad = stride_at(f, t_bad);
+    ASSERT_NE(bad, nullptr);
+    EXPECT_EQ(stride_reason_string(bad->reasons), c.reason);
+    std::size_t invalid = 0;
+    for (const StrideResult& s : f.strides)
+      invalid += s.valid() ? 0 : 1;
+    EXPECT_EQ(invalid, 1u) << c.reason;
+  }
+}
+
+TEST(BadData, TimeGoingBackwardsOrJumping) {
+  const double t_bad = mid_swing_time();
+  const Fed back = feed_mutated([&](std::size_t, ImuSample& s) {
+    if (std::abs(s.t_s - t_bad) < 1e-6)
+      s.t_s -= 0.5;
+    return true;
+  });
+  EXPECT_EQ(back.counters.time_backwards, 1u);
+  const StrideResult* b = stride_at(back, t_bad);
+  ASSERT_NE(b, nullptr);
+  EXPECT_EQ(stride_reason_string(b->reasons), "time_discontinuity");
+
+  // Twenty samples missing in the middle of a swing (a 100 ms gap).
+  const Fed gap = feed_mutated(
+      [&](std::size_t, ImuSample& s) { return !(s.t_s > t_bad && s.t_s < t_bad + 0.1); });
+  EXPECT_EQ(gap.counters.time_jumps, 1u);
+  const StrideResult* g = stride_at(gap, t_bad);
+  ASSERT_NE(g, nullptr);
+  EXPECT_EQ(stride_reason_string(g->reasons), "time_discontinuity");
+}
+
+TEST(BadData, NeverStillGivesTooLongStridesWithBoundedWork) {
+  // The foot never stops: after a first foot-flat, a constant rotation for 20 s.
+  EstimatorSettings es;
+  es.max_swing_s = 2.0;
+  StrideEstimator est(es);
+  std::vector<StrideResult> strides;
+  for (int k = 0; k < 200 * 22; ++k) {
+    ImuSample s;
+    s.t_s = k / 200.0;
+    s.f_b = {0.0, 0.0, 9.81};
+    if (k >= 400)
+      s.omega_b = {0.0, 3.0, 0.0};
+    const auto o = est.feed(s);
+    strides.insert(strides.end(), o.strides.begin(), o.strides.end());
+  }
+  ASSERT_EQ(strides.size(), 1u);  // it never aligns again without a foot-flat
+  EXPECT_EQ(stride_reason_string(strides[0].reasons), "too_long");
+  EXPECT_NEAR(strides[0].swing_s, 2.0, 0.1);
+  EXPECT_EQ(est.counters().too_long, 1u);
+  EXPECT_FALSE(est.aligned());
+}
+
+TEST(BadData, ShortStridesAreInvalid) {
+  EstimatorSettings es;
+  es.min_swing_s = 1.0;  // longer than the simulated motion
+  const Fed f = feed_mutated([](std::size_t, ImuSample&) { return true; }, es);
+  ASSERT_FALSE(f.strides.empty());
+  for (const StrideResult& s : f.strides)
+    EXPECT_EQ(stride_reason_string(s.reasons), "too_short");
+}
+
+TEST(StrideEstimatorSettings, ValidateSaysWhatIsWrong) {
+  EstimatorSettings s;
+  EXPECT_EQ(s.validate(), "");
+  s.cycles_per_update = 3;
+  s.rate_hz = -1;
+  s.max_swing_s = 0.1;
+  const std::string e = s.validate();
+  EXPECT_NE(e.find("cycles_per_update"), std::string::npos);
+  EXPECT_NE(e.find("rate_hz"), std::string::npos);
+  EXPECT_NE(e.find("max_swing_s"), std::string::npos);
+  EXPECT_THROW(StrideEstimator{s}, std::invalid_argument);
+}
+
+TEST(StrideReasons, Words) {
+  EXPECT_EQ(stride_reason_string(0), "");
+  EXPECT_EQ(stride_reason_string(kTooLong | kSampleCounterGap), "too_long,counter_gap");
+}
+
+}  // namespace
+}  // namespace gaitd::est
