@@ -44,8 +44,8 @@ struct GyroDetectorSettings {
 
 struct ShoeDetectorSettings {
   double window_s = 0.05;          // W in seconds (rounded to an odd number of samples ≥ 3)
-  double sigma_accel_mps2 = 0.5;   // σ_a: accelerometer deviation tolerated, m/s²
-  double sigma_gyro_radps = 0.35;  // σ_ω: rate tolerated, rad/s (20 °/s)
+  double sigma_accel_mps2 = 1.0;   // σ_a: accelerometer deviation tolerated, m/s²
+  double sigma_gyro_radps = 0.6;   // σ_ω: rate tolerated, rad/s (34 °/s)
   double gamma = 1.0;              // γ: threshold on T_k
   double gravity_mps2 = 9.81;      // g, m/s²
   std::string validate() const;
