@@ -1,1 +1,26 @@
-# (filled in by the daemon work)
+# gaitd-offline: the estimator on recorded CSV files and on the paper's simulated walk.
+# (The daemon proper, gaitd, and gaitctl will live here too.)
+find_package(CLI11 2.1 REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)
+
+# The pieces of gaitd-offline, as a library so that tests can use them.
+add_library(gaitd_offline_core STATIC
+  src/csv_output.cpp
+  src/file_streams.cpp
+  src/number_format.cpp
+  src/offline_options.cpp
+  src/offline_pipeline.cpp
+  src/rate_estimate.cpp
+  src/run_recording.cpp
+  src/run_simulation.cpp
+  src/settings_check.cpp
+  src/stride_json.cpp)
+add_library(gaitd::offline_core ALIAS gaitd_offline_core)
+target_include_directories(gaitd_offline_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
+target_link_libraries(gaitd_offline_core
+  PUBLIC gaitd::drivers gaitd::proto gaitd::estimator
+  PRIVATE CLI11::CLI11 nlohmann_json::nlohmann_json gaitd::warnings)
+
+add_executable(gaitd-offline src/gaitd_offline_main.cpp)
+target_link_libraries(gaitd-offline PRIVATE gaitd::offline_core gaitd::warnings)
+install(TARGETS gaitd-offline RUNTIME DESTINATION bin)

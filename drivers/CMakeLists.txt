@@ -1,1 +1,6 @@
-# (filled in by the drivers work)
+# Transports and replay. So far: the offline CSV reader (docs/offline-csv.md).
+add_library(gaitd_drivers
+  src/csv_sample_reader.cpp)
+add_library(gaitd::drivers ALIAS gaitd_drivers)
+target_include_directories(gaitd_drivers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(gaitd_drivers PUBLIC gaitd::proto gaitd::estimator PRIVATE gaitd::warnings)

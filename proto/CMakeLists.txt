@@ -1,1 +1,12 @@
-# (filled in by the proto work)
+# Wire and file formats, each a versioned, documented spec plus its codec.
+#   calibration-file.md   the calibration file (JSON), read and written by calibration_file.*
+find_package(nlohmann_json 3.11 REQUIRED)
+
+add_library(gaitd_proto
+  src/errors.cpp
+  src/calibration_file.cpp)
+add_library(gaitd::proto ALIAS gaitd_proto)
+target_include_directories(gaitd_proto PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(gaitd_proto
+  PUBLIC gaitd::estimator
+  PRIVATE nlohmann_json::nlohmann_json gaitd::warnings)

@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "gaitd/estimator/quaternion.hpp"
 #include "gaitd/estimator/types.hpp"
 
 namespace gaitd::est {
@@ -36,18 +37,18 @@ struct LabelledSample {
 };
 
 struct GyroDetectorSettings {
-  int axis = 1;                          // 0 = X, 1 = Y (medio-lateral in the paper), 2 = Z
-  double still_threshold_radps = 0.44;   // 25 °/s: above the paper's largest bias (15 °/s)
-  double motion_threshold_radps = 0.70;  // 40 °/s
-  std::string validate() const;          // empty when valid, else what is wrong
+  int axis = 1;  // 0 = X, 1 = Y (medio-lateral in the paper), 2 = Z
+  double still_threshold_radps = 25.0 * kDegToRad;  // above the paper's largest bias (15 °/s)
+  double motion_threshold_radps = 40.0 * kDegToRad;
+  std::string validate() const;  // empty when valid, else what is wrong
 };
 
 struct ShoeDetectorSettings {
-  double window_s = 0.05;          // W in seconds (rounded to an odd number of samples ≥ 3)
-  double sigma_accel_mps2 = 1.0;   // σ_a: accelerometer deviation tolerated, m/s²
-  double sigma_gyro_radps = 0.6;   // σ_ω: rate tolerated, rad/s (34 °/s)
-  double gamma = 1.0;              // γ: threshold on T_k
-  double gravity_mps2 = 9.81;      // g, m/s²
+  double window_s = 0.05;         // W in seconds (rounded to an odd number of samples ≥ 3)
+  double sigma_accel_mps2 = 1.0;  // σ_a: accelerometer deviation tolerated, m/s²
+  double sigma_gyro_radps = 0.6;  // σ_ω: rate tolerated, rad/s (34 °/s)
+  double gamma = 1.0;             // γ: threshold on T_k
+  double gravity_mps2 = 9.81;     // g, m/s²
   std::string validate() const;
 };
 

@@ -18,6 +18,9 @@
 
 namespace gaitd::est {
 
+inline constexpr double kPi = 3.14159265358979323846;
+inline constexpr double kDegToRad = kPi / 180.0;
+
 struct Quaternion {
   double q0 = 1.0;                   // scalar part
   Eigen::Vector3d e{0.0, 0.0, 0.0};  // vector part [q1, q2, q3]
@@ -170,7 +173,6 @@ inline Quaternion from_euler(double roll, double pitch, double yaw) {
 
 // Wraps an angle to (-π, π].
 inline double wrap_angle(double a) {
-  constexpr double kPi = 3.14159265358979323846;
   a = std::fmod(a + kPi, 2.0 * kPi);
   if (a <= 0.0)
     a += 2.0 * kPi;

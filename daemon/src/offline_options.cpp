@@ -1,0 +1,368 @@
+#include "offline_options.hpp"
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+
+namespace gaitd::offline {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDeg = kPi / 180.0;
+
+// A default for a help text: 4 significant digits.
+std::string g(double x) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.4g", x);
+  return buf;
+}
+
+// A validator without its own words in the help (the type name and text say it all).
+CLI::Validator quiet(CLI::Validator v) {
+  v.description("");
+  return v;
+}
+
+// A number in [lo, hi] (lo_open: lo itself excluded), with a short message.
+CLI::Validator number_in(double lo, bool lo_open, double hi, std::string words) {
+  return CLI::Validator(
+      [=](std::string& text) -> std::string {
+        char* end = nullptr;
+        const double x = std::strtod(text.c_str(), &end);
+        const bool ok = end != text.c_str() && *end == '\0' && std::isfinite(x) &&
+                        (lo_open ? x > lo : x >= lo) && x <= hi;
+        return ok ? std::string() : "'" + text + "' is not " + words;
+      },
+      "");
+}
+
+const CLI::Validator kUnsigned(
+    [](std::string& text) -> std::string {
+      const bool ok = !text.empty() && text.size() <= 19 &&
+                      text.find_first_not_of("0123456789") == std::string::npos;
+      return ok ? std::string() : "'" + text + "' is not a whole number >= 0";
+    },
+    "");
+const CLI::Validator kPositive = number_in(0.0, true, HUGE_VAL, "a positive number");
+const CLI::Validator kNonNegative = number_in(0.0, false, HUGE_VAL, "a number >= 0");
+const CLI::Validator kTemperature =
+    number_in(-60.0, false, 150.0, "a temperature from -60 to 150 deg C");
+
+constexpr const char* kDescription =
+    "gaitd-offline: stride length and foot orientation from a recorded foot-mounted IMU\n"
+    "(CSV, docs/offline-csv.md), or from the simulated walk of Sabatini (2005).\n"
+    "Strap-down quaternion integration per stride with SLERP drift correction; one JSON\n"
+    "object per stride on --strides, a summary line on stderr.";
+
+constexpr const char* kFooter =
+    "Examples:\n"
+    "  gaitd-offline --input walk.csv --gyro-unit deg/s --accel-unit g\n"
+    "  gaitd-offline --input walk.csv --calibration imu42.json --trajectory traj.csv\n"
+    "  gaitd-offline --simulate --sim-quality high --sim-temp 35 --sim-calibration-temps 25\n"
+    "Exit status: 0 success, 2 a problem with the command line, a configuration file or\n"
+    "the input (one line on stderr names the file and line), 1 an internal error.";
+
+constexpr const char* kInput = "Input (a CSV recording)";
+constexpr const char* kOutput = "Output";
+constexpr const char* kEstimator = "Estimator";
+constexpr const char* kSim = "Simulation (--simulate)";
+
+// Holds the CLI11 application and the values that need converting after the parse.
+class Parser {
+ public:
+  Parser() : app_(kDescription, "gaitd-offline") {
+    app_.footer(kFooter);
+    app_.get_formatter()->column_width(36);
+    add_input();
+    add_output();
+    add_estimator();
+    add_simulation();
+  }
+
+  CLI::App& app() { return app_; }
+  OfflineOptions& options() { return o_; }
+
+  // Cross-option checks and conversions after a successful parse; throws UsageError.
+  void finish() {
+    check_mode();
+    check_outputs();
+    o_.gyro_raw_per_radps = o_.gyro_unit == "deg/s" ? 180.0 / kPi : 1.0;
+    o_.accel_raw_per_mps2 = o_.accel_unit == "g" ? 1.0 / o_.settings.gravity_mps2 : 1.0;
+    o_.settings.detector =
+        detector_ == "gyro" ? est::DetectorKind::kGyro : est::DetectorKind::kShoe;
+    o_.settings.end_reference = end_reference_ == "start" ? est::EndReference::kStartAttitude
+                                                          : est::EndReference::kMeasuredTilt;
+    o_.settings.gyro_detector.axis = gyro_axis_ == "x" ? 0 : gyro_axis_ == "y" ? 1 : 2;
+    o_.settings.slerp = !no_slerp_;
+    o_.settings.midpoint_rate = !no_midpoint_rate_;
+    static const std::map<std::string, est::sim::ImuQuality> kQuality = {
+        {"noiseless", est::sim::ImuQuality::kNoiseless},
+        {"high", est::sim::ImuQuality::kHigh},
+        {"fair", est::sim::ImuQuality::kFair}};
+    o_.sim.quality = kQuality.at(o_.sim.quality_name);
+  }
+
+ private:
+  bool given(const char* name) const { return app_.count(name) > 0; }
+
+  void check_outputs() const {
+    int to_stdout = 0;
+    for (const std::string* path : {&o_.strides, &o_.trajectory, &o_.sim.write_sensor,
+                                    &o_.sim.write_truth, &o_.sim.write_calibration}) {
+      if (*path == "-")
+        ++to_stdout;
+    }
+    if (to_stdout > 1)
+      throw UsageError("only one output can go to stdout (-)");
+  }
+
+  void check_mode() {
+    if (o_.simulate == given("--input")) {
+      throw UsageError(o_.simulate
+                           ? "--input cannot be used with --simulate"
+                           : "give --input FILE (a CSV recording, - for stdin) or --simulate");
+    }
+    if (o_.simulate) {
+      for (const char* name : {"--gyro-unit", "--accel-unit", "--rate", "--calibration"}) {
+        if (given(name)) {
+          throw UsageError(std::string(name) +
+                           " cannot be used with --simulate (see the --sim-* options)");
+        }
+      }
+    } else {
+      for (const CLI::Option* opt : app_.get_options()) {
+        if (opt->get_group() == kSim && opt->count() > 0 && opt->get_name() != "--simulate") {
+          throw UsageError(opt->get_name() + " needs --simulate");
+        }
+      }
+    }
+    for (const char* name : {"--gyro-unit", "--accel-unit"}) {
+      if (given(name) && given("--calibration")) {
+        throw UsageError(std::string(name) +
+                         " cannot be used with --calibration: the calibration file converts the "
+                         "raw values to SI units");
+      }
+    }
+  }
+
+  void add_input() {
+    app_.add_option("-i,--input", o_.input,
+                    "CSV recording to read, or - for stdin (format: docs/offline-csv.md)")
+        ->type_name("FILE")
+        ->group(kInput);
+    app_.add_option("--gyro-unit", o_.gyro_unit,
+                    "Unit of the gyro_* columns [default: deg/s]. Not with --calibration")
+        ->check(quiet(CLI::IsMember({"deg/s", "rad/s"})))
+        ->type_name("deg/s|rad/s")
+        ->group(kInput);
+    app_.add_option("--accel-unit", o_.accel_unit,
+                    "Unit of the acc_* columns [default: m/s2]; g is taken as --gravity. "
+                    "Not with --calibration")
+        ->check(quiet(CLI::IsMember({"m/s2", "g"})))
+        ->type_name("m/s2|g")
+        ->group(kInput);
+    app_.add_option("--rate", o_.rate_hz,
+                    "Sample rate, Hz: sample k is at k/HZ s and the time_s column is not needed. "
+                    "Default: time from the time_s column, nominal rate = 1/median time step")
+        ->check(kPositive)
+        ->type_name("HZ")
+        ->group(kInput);
+    app_.add_option("--calibration", o_.calibration,
+                    "Calibration file (JSON, proto/calibration-file.md): raw values to SI, "
+                    "temperature-indexed. Replaces --gyro-unit and --accel-unit")
+        ->type_name("FILE")
+        ->group(kInput);
+  }
+
+  void add_output() {
+    app_.add_option("--strides", o_.strides,
+                    "Where the strides go: one JSON object per line [default: - = stdout]")
+        ->type_name("FILE")
+        ->group(kOutput);
+    app_.add_option("--trajectory", o_.trajectory,
+                    "Write the corrected trajectory, one CSV row per sample: "
+                    "time_s,qw,qx,qy,qz,px,py,pz (attitude from R onto B; position in R, m)")
+        ->type_name("FILE")
+        ->group(kOutput);
+  }
+
+  // An option that sets a settings field only when given, so that the estimator's own
+  // defaults (quoted in the help from a default-constructed EstimatorSettings) stay exact.
+  // unit: as shown in the help ("s", "deg/s", "m/s2", or "" for a pure number).
+  void setting(const std::string& name, double* field, double to_field, const std::string& unit,
+               const std::string& help, bool positive = true) {
+    auto* opt = app_.add_option_function<double>(
+        name, [field, to_field](const double& v) { *field = v * to_field; },
+        help + " [default: " + g(*field / to_field) + (unit.empty() ? "" : " " + unit) + "]");
+    std::string type = unit.empty() ? "X" : unit;
+    std::transform(type.begin(), type.end(), type.begin(),
+                   [](unsigned char c) { return static_cast<char>(std::toupper(c)); });
+    opt->type_name(type)->group(kEstimator);
+    opt->check(positive ? kPositive : kNonNegative);
+  }
+
+  void add_estimator() {
+    est::EstimatorSettings& s = o_.settings;
+    app_.add_option("--detector", detector_,
+                    "Foot-flat detector: shoe = SHOE, gyro and accelerometer norms (any mounting); "
+                    "gyro = the paper's, one gyro axis against thresholds [default: shoe]")
+        ->check(quiet(CLI::IsMember({"shoe", "gyro"})))
+        ->type_name("shoe|gyro")
+        ->group(kEstimator);
+    app_.add_option("--cycles", s.cycles_per_update,
+                    "Gait cycles per integration interval: 1 = single-cycle, 2 = double-cycle "
+                    "update [default: 1]")
+        ->check(quiet(CLI::IsMember({1, 2})))
+        ->type_name("1|2")
+        ->group(kEstimator);
+    app_.add_flag("--no-slerp", no_slerp_, "Do not apply the SLERP drift correction (eq. 8, 9)")
+        ->group(kEstimator);
+    app_.add_option(
+            "--end-reference", end_reference_,
+            "Attitude the SLERP correction aims at, at the end of a stride: tilt = measured "
+            "at the new foot-flat with the propagated heading (turns); start = the start "
+            "attitude (the paper's straight walk) [default: tilt]")
+        ->check(quiet(CLI::IsMember({"tilt", "start"})))
+        ->type_name("tilt|start")
+        ->group(kEstimator);
+    auto* gravity = app_.add_option_function<double>(
+        "--gravity",
+        [&s](const double& v) {
+          s.gravity_mps2 = v;
+          s.shoe_detector.gravity_mps2 = v;
+        },
+        "Magnitude of gravity, m/s2 (also the value of 1 g for --accel-unit g) [default: " +
+            g(s.gravity_mps2) + "]");
+    gravity->type_name("M/S2")->check(kPositive)->group(kEstimator);
+    app_.add_option(
+            "--gyro-axis", gyro_axis_,
+            "--detector gyro: the gyro axis it watches (the medio-lateral one) [default: y]")
+        ->check(quiet(CLI::IsMember({"x", "y", "z"})))
+        ->type_name("x|y|z")
+        ->group(kEstimator);
+    setting("--gyro-still-threshold", &s.gyro_detector.still_threshold_radps, kDeg, "deg/s",
+            "--detector gyro: still below this rate");
+    setting("--gyro-motion-threshold", &s.gyro_detector.motion_threshold_radps, kDeg, "deg/s",
+            "--detector gyro: moving above this rate");
+    setting("--shoe-window", &s.shoe_detector.window_s, 1.0, "s",
+            "--detector shoe: window W, s (rounded to an odd number of samples >= 3)");
+    setting("--shoe-sigma-accel", &s.shoe_detector.sigma_accel_mps2, 1.0, "m/s2",
+            "--detector shoe: accelerometer deviation tolerated, m/s2");
+    setting("--shoe-sigma-gyro", &s.shoe_detector.sigma_gyro_radps, kDeg, "deg/s",
+            "--detector shoe: rate tolerated, deg/s");
+    setting("--shoe-gamma", &s.shoe_detector.gamma, 1.0, "",
+            "--detector shoe: threshold on the test statistic");
+    setting("--min-still", &s.min_still_s, 1.0, "s", "Shortest foot-flat, s");
+    setting("--min-motion", &s.min_motion_s, 1.0, "s", "Shorter motions are ignored (noise), s");
+    setting("--min-swing", &s.min_swing_s, 1.0, "s",
+            "A stride with a shorter motion is invalid, s");
+    setting("--max-swing", &s.max_swing_s, 1.0, "s",
+            "A longer motion is dropped as invalid and the estimator re-aligns, s");
+    setting("--max-gap", &s.max_sample_gap_s, 1.0, "s",
+            "A larger step between time stamps is a time jump (the stride is invalid), s");
+    setting("--settle", &s.settle_s, 1.0, "s",
+            "Foot-flat time after a detected onset left out of the accelerometer means (the foot "
+            "may still settle); shorter than --min-still, s",
+            false);
+    app_.add_flag("--no-midpoint-rate", no_midpoint_rate_,
+                  "Propagate with the rate of the first sample of each step held over it (eq. 3 "
+                  "as the paper writes it) instead of the mean rate of the two samples")
+        ->group(kEstimator);
+  }
+
+  void add_simulation() {
+    SimulationOptions& m = o_.sim;
+    app_.add_flag("--simulate", o_.simulate,
+                  "Run the simulated walk of Sabatini (2005) instead of --input: 1.10 m strides "
+                  "of 1.32 s; prints the strides, then RMSE_theta and RMSE_d on stderr")
+        ->group(kSim);
+    auto num = [this](const std::string& name, double* v, const std::string& type,
+                      const std::string& help) {
+      return app_.add_option(name, *v, help + " [default: " + g(*v) + "]")
+          ->type_name(type)
+          ->group(kSim);
+    };
+    num("--sim-duration", &m.duration_s, "S", "Length of the walk, s")->check(kPositive);
+    num("--sim-rate", &m.rate_hz, "HZ", "Sample rate, Hz")->check(kPositive);
+    num("--sim-temp", &m.temp_c, "DEGC", "Sensor temperature during the walk, deg C")
+        ->check(kTemperature);
+    num("--sim-heading-change", &m.heading_change_deg, "DEG",
+        "Change of heading per stride (turning), deg");
+    app_.add_option("--sim-quality", m.quality_name,
+                    "Sensor noise (paper, 2.4): noiseless; high = 0.5 deg/s, 1 mg; "
+                    "fair = 2.5 deg/s, 5 mg [default: noiseless]")
+        ->check(quiet(CLI::IsMember({"noiseless", "high", "fair"})))
+        ->type_name("noiseless|high|fair")
+        ->group(kSim);
+    app_.add_option("--seed", m.seed, "Seed of the sensor noise [default: 1]")
+        ->check(kUnsigned)
+        ->type_name("N")
+        ->group(kSim);
+    app_.add_option("--sim-calibration-temps", m.calibration_temps_c,
+                    "Temperatures, deg C, whose true calibration points form the table used: 25 "
+                    "= calibrated at T_ref only (the paper); 15,20,25,30,35 = temperature-indexed "
+                    "[default: 25]")
+        ->delimiter(',')
+        ->type_name("DEGC[,DEGC...]")
+        ->check(kTemperature)
+        ->group(kSim);
+    app_.add_option("--sim-write-sensor", m.write_sensor,
+                    "Write the raw recording (volts) as an offline CSV with temp_c and counter")
+        ->type_name("FILE")
+        ->group(kSim);
+    app_.add_option("--sim-write-truth", m.write_truth,
+                    "Write the true trajectory: time_s,qw,qx,qy,qz,px,py,pz,phase "
+                    "(phase 0 = foot-flat, 1 = motion)")
+        ->type_name("FILE")
+        ->group(kSim);
+    app_.add_option("--sim-write-calibration", m.write_calibration,
+                    "Write the calibration table used (JSON): with --sim-write-sensor, "
+                    "--input SENSOR --calibration THIS reproduces the run")
+        ->type_name("FILE")
+        ->group(kSim);
+  }
+
+  CLI::App app_;
+  OfflineOptions o_;
+  std::string detector_ = "shoe";
+  std::string end_reference_ = "tilt";
+  std::string gyro_axis_ = "y";
+  bool no_slerp_ = false;
+  bool no_midpoint_rate_ = false;
+};
+
+}  // namespace
+
+std::optional<OfflineOptions> parse_command_line(int argc, const char* const* argv,
+                                                 std::ostream& out, std::ostream& err,
+                                                 int* exit_code) {
+  Parser p;
+  try {
+    p.app().parse(argc, argv);
+    p.finish();
+  } catch (const CLI::CallForHelp&) {
+    out << p.app().help();
+    *exit_code = 0;
+    return std::nullopt;
+  } catch (const CLI::CallForAllHelp&) {
+    out << p.app().help("", CLI::AppFormatMode::All);
+    *exit_code = 0;
+    return std::nullopt;
+  } catch (const CLI::ParseError& e) {
+    err << "gaitd-offline: error: " << e.what() << " (see --help)\n";
+    *exit_code = 2;
+    return std::nullopt;
+  } catch (const UsageError& e) {
+    err << "gaitd-offline: error: " << e.what() << " (see --help)\n";
+    *exit_code = 2;
+    return std::nullopt;
+  }
+  *exit_code = 0;
+  return p.options();
+}
+
+}  // namespace gaitd::offline

@@ -1,0 +1,58 @@
+// The command line of gaitd-offline.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <ostream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "gaitd/estimator/simulation.hpp"
+#include "gaitd/estimator/stride_estimator.hpp"
+
+namespace gaitd::offline {
+
+// A command line that cannot be used (exit code 2).
+class UsageError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct SimulationOptions {
+  double duration_s = 30.0;
+  double rate_hz = 200.0;
+  double temp_c = 25.0;
+  est::sim::ImuQuality quality = est::sim::ImuQuality::kNoiseless;
+  std::string quality_name = "noiseless";
+  std::uint64_t seed = 1;
+  double heading_change_deg = 0.0;                // per stride
+  std::vector<double> calibration_temps_c{25.0};  // true points forming the table
+  std::string write_sensor;                       // paths; empty = not written
+  std::string write_truth;
+  std::string write_calibration;
+};
+
+struct OfflineOptions {
+  bool simulate = false;
+  std::string input;                // CSV path or "-"
+  double gyro_raw_per_radps = 0.0;  // from --gyro-unit (when no --calibration)
+  double accel_raw_per_mps2 = 0.0;  // from --accel-unit (needs the gravity setting)
+  std::string gyro_unit = "deg/s";
+  std::string accel_unit = "m/s2";
+  double rate_hz = 0.0;     // 0: estimate from the time column
+  std::string calibration;  // calibration file; empty = unit conversion
+  std::string strides = "-";
+  std::string trajectory;           // empty = not written
+  est::EstimatorSettings settings;  // rate_hz is filled in later
+  SimulationOptions sim;
+};
+
+// Parses the command line. Returns the options to run with, or nothing when the program
+// should exit with *exit_code: 0 after --help, 2 after a usage error (message printed on err
+// as one line).
+std::optional<OfflineOptions> parse_command_line(int argc, const char* const* argv,
+                                                 std::ostream& out, std::ostream& err,
+                                                 int* exit_code);
+
+}  // namespace gaitd::offline

@@ -1,0 +1,72 @@
+#include "offline_pipeline.hpp"
+
+#include <utility>
+
+#include "stride_json.hpp"
+
+namespace gaitd::offline {
+namespace {
+
+est::EstimatorSettings with_trajectory(est::EstimatorSettings s, const PipelineOutputs& out) {
+  if (out.trajectory != nullptr || out.collect != nullptr)
+    s.emit_trajectory = true;
+  return s;
+}
+
+}  // namespace
+
+OfflinePipeline::OfflinePipeline(est::EstimatorSettings settings, est::CalibrationTable table,
+                                 PipelineOutputs out)
+    : calibrator_(std::move(table)),
+      estimator_(with_trajectory(std::move(settings), out)),
+      out_(out) {}
+
+void OfflinePipeline::feed(const est::RawSample& raw) {
+  deliver(estimator_.feed(calibrator_.apply(raw)));
+}
+
+void OfflinePipeline::finish() {
+  deliver(estimator_.finish());
+}
+
+void OfflinePipeline::deliver(const est::StrideEstimator::Output& out) {
+  for (const est::StrideResult& s : out.strides) {
+    ++strides_;
+    if (s.valid())
+      ++valid_;
+    if (out_.strides != nullptr)
+      *out_.strides << stride_json(s) << '\n' << std::flush;
+  }
+  for (const est::TrajectoryPoint& p : out.trajectory) {
+    if (out_.trajectory != nullptr)
+      out_.trajectory->write(p);
+    if (out_.collect != nullptr)
+      out_.collect->push_back(p);
+  }
+}
+
+std::string counters_summary(const est::EstimatorCounters& c) {
+  const std::pair<const char*, std::uint64_t> items[] = {
+      {"saturated", c.saturated},
+      {"counter_gaps", c.counter_gaps},
+      {"temp_out_of_range", c.temp_out_of_range},
+      {"temp_unknown", c.temp_unknown},
+      {"non_finite", c.non_finite},
+      {"time_backwards", c.time_backwards},
+      {"time_jumps", c.time_jumps},
+      {"missing_channel", c.missing_channel},
+      {"too_long", c.too_long},
+      {"ignored_motions", c.ignored_motions},
+  };
+  std::string out;
+  for (const auto& [name, value] : items) {
+    if (value == 0)
+      continue;
+    if (!out.empty())
+      out += ' ';
+    out += std::string(name) + "=" + std::to_string(value);
+  }
+  return out;
+}
+
+}  // namespace gaitd::offline

@@ -1,0 +1,50 @@
+// The offline pipeline: raw samples → calibration → stride estimator → outputs.
+#pragma once
+
+#include <cstdint>
+#include <ostream>
+#include <string>
+#include <vector>
+
+#include "csv_output.hpp"
+#include "gaitd/estimator/calibration.hpp"
+#include "gaitd/estimator/stride_estimator.hpp"
+
+namespace gaitd::offline {
+
+// Where the results go; every member is optional.
+struct PipelineOutputs {
+  std::ostream* strides = nullptr;                       // one JSON line per stride, flushed
+  TrajectoryCsvWriter* trajectory = nullptr;             // one CSV row per sample
+  std::vector<est::TrajectoryPoint>* collect = nullptr;  // kept in memory (for metrics)
+};
+
+class OfflinePipeline {
+ public:
+  // settings.emit_trajectory is switched on when a trajectory output is given. Throws
+  // std::invalid_argument when the settings are invalid (validate() them first).
+  OfflinePipeline(est::EstimatorSettings settings, est::CalibrationTable table,
+                  PipelineOutputs out);
+
+  void feed(const est::RawSample& raw);
+  void finish();  // end of the recording
+
+  const est::EstimatorCounters& counters() const { return estimator_.counters(); }
+  std::uint64_t strides() const { return strides_; }
+  std::uint64_t valid_strides() const { return valid_; }
+
+ private:
+  void deliver(const est::StrideEstimator::Output& out);
+
+  est::Calibrator calibrator_;
+  est::StrideEstimator estimator_;
+  PipelineOutputs out_;
+  std::uint64_t strides_ = 0;
+  std::uint64_t valid_ = 0;
+};
+
+// The non-zero conditions among the counters, as "name=value" words separated by spaces
+// (samples and stride counts left out); empty when there are none.
+std::string counters_summary(const est::EstimatorCounters& c);
+
+}  // namespace gaitd::offline

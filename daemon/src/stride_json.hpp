@@ -1,0 +1,15 @@
+// One stride as one line of JSON: the output format of gaitd-offline --strides
+// (documented in docs/offline-csv.md, "Output").
+#pragma once
+
+#include <string>
+
+#include "gaitd/estimator/types.hpp"
+
+namespace gaitd::offline {
+
+// The JSON object of a stride, on one line, without the newline. Angles in degrees, lengths
+// in metres, times in seconds; "reason" is present only for an invalid stride.
+std::string stride_json(const est::StrideResult& s);
+
+}  // namespace gaitd::offline

@@ -1,0 +1,277 @@
+#include "gaitd/drivers/csv_sample_reader.hpp"
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+namespace gaitd::drivers {
+namespace {
+
+struct ColumnName {
+  std::string_view name;
+  bool required;  // when the time comes from the time_s column
+};
+
+// In the order of CsvSampleReader::Role, from kTime on.
+constexpr std::array<ColumnName, 9> kColumns = {{{"time_s", true},
+                                                 {"gyro_x", true},
+                                                 {"gyro_y", true},
+                                                 {"gyro_z", true},
+                                                 {"acc_x", true},
+                                                 {"acc_y", true},
+                                                 {"acc_z", true},
+                                                 {"temp_c", false},
+                                                 {"counter", false}}};
+
+constexpr std::string_view kBlanks = " \t";
+
+std::string_view trim(std::string_view s) {
+  const std::size_t b = s.find_first_not_of(kBlanks);
+  if (b == std::string_view::npos)
+    return {};
+  const std::size_t e = s.find_last_not_of(kBlanks);
+  return s.substr(b, e - b + 1);
+}
+
+std::string lower(std::string_view s) {
+  std::string out(s);
+  std::transform(out.begin(), out.end(), out.begin(), [](unsigned char c) {
+    return static_cast<char>(c >= 'A' && c <= 'Z' ? c - 'A' + 'a' : c);
+  });
+  return out;
+}
+
+// A header name: trimmed, surrounding double quotes removed.
+std::string_view header_name(std::string_view field) {
+  field = trim(field);
+  if (field.size() >= 2 && field.front() == '"' && field.back() == '"') {
+    field = trim(field.substr(1, field.size() - 2));
+  }
+  return field;
+}
+
+std::vector<std::string_view> split(std::string_view line) {
+  std::vector<std::string_view> out;
+  for (;;) {
+    const std::size_t comma = line.find(',');
+    out.push_back(line.substr(0, comma));
+    if (comma == std::string_view::npos)
+      return out;
+    line.remove_prefix(comma + 1);
+  }
+}
+
+bool looks_numeric(std::string_view field) {
+  field = trim(field);
+  if (!field.empty() && field.front() == '+')
+    field.remove_prefix(1);
+  double x = 0.0;
+  const auto r = std::from_chars(field.data(), field.data() + field.size(), x);
+  return !field.empty() && r.ptr == field.data() + field.size();
+}
+
+std::string format_number(double x) {
+  std::array<char, 32> buf{};
+  const auto r = std::to_chars(buf.data(), buf.data() + buf.size(), x);
+  return std::string(buf.data(), r.ptr);
+}
+
+std::string quoted(std::string_view s) {
+  constexpr std::size_t kMax = 40;
+  if (s.size() > kMax)
+    return "'" + std::string(s.substr(0, kMax)) + "...'";
+  return "'" + std::string(s) + "'";
+}
+
+}  // namespace
+
+CsvSampleReader::CsvSampleReader(std::istream& in, std::string source_name,
+                                 const CsvReaderSettings& s)
+    : in_(in), source_(std::move(source_name)), settings_(s) {
+  if (!(settings_.fixed_rate_hz >= 0.0) || !std::isfinite(settings_.fixed_rate_hz)) {
+    throw proto::ConfigError(source_, 0, "the fixed sample rate must be a positive number of Hz");
+  }
+  read_header();
+}
+
+void CsvSampleReader::fail(const std::string& message) const {
+  throw proto::InputError(source_, line_no_, message);
+}
+
+bool CsvSampleReader::read_content_line() {
+  while (std::getline(in_, line_)) {
+    ++line_no_;
+    if (!line_.empty() && line_.back() == '\r')
+      line_.pop_back();
+    if (line_no_ == 1 && line_.rfind("\xEF\xBB\xBF", 0) == 0)
+      line_.erase(0, 3);  // UTF-8 BOM
+    const std::size_t first = line_.find_first_not_of(kBlanks);
+    if (first == std::string::npos || line_[first] == '#')
+      continue;
+    return true;
+  }
+  if (in_.bad())
+    fail("read error");
+  return false;
+}
+
+void CsvSampleReader::read_header() {
+  if (!read_content_line()) {
+    if (line_no_ == 0)
+      throw proto::InputError(source_, 0, "empty file: no header line");
+    fail("no header line: the file has only comments and blank lines");
+  }
+  const std::vector<std::string_view> fields = split(line_);
+  if (std::all_of(fields.begin(), fields.end(), looks_numeric)) {
+    fail(
+        "no header line: the first line must name the columns, e.g. "
+        "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z");
+  }
+  roles_.assign(fields.size(), Role::kIgnore);
+  for (std::size_t i = 0; i < fields.size(); ++i) {
+    names_.emplace_back(header_name(fields[i]));
+    assign_role(i, names_.back());
+  }
+  std::string missing;
+  for (std::size_t k = 0; k < kColumns.size(); ++k) {
+    const Role role = static_cast<Role>(k + 1);
+    const bool needed = kColumns[k].required && !(role == Role::kTime && !uses_time_column());
+    if (needed && std::find(roles_.begin(), roles_.end(), role) == roles_.end()) {
+      missing += (missing.empty() ? "" : ", ") + std::string(kColumns[k].name);
+    }
+  }
+  if (!missing.empty()) {
+    fail("missing column" + std::string(missing.find(',') == std::string::npos ? "" : "s") +
+         " in the header: " + missing);
+  }
+}
+
+void CsvSampleReader::assign_role(std::size_t column, std::string_view name) {
+  const std::string key = lower(name);
+  for (std::size_t k = 0; k < kColumns.size(); ++k) {
+    if (key != kColumns[k].name)
+      continue;
+    const Role role = static_cast<Role>(k + 1);
+    if (std::find(roles_.begin(), roles_.end(), role) != roles_.end()) {
+      fail("column " + std::string(kColumns[k].name) + " appears twice in the header");
+    }
+    // With a fixed rate the time column is not read (it may hold anything).
+    if (role == Role::kTime && !uses_time_column())
+      return;
+    roles_[column] = role;
+    if (role == Role::kTemp)
+      col_temp_ = column;
+    if (role == Role::kCounter)
+      col_counter_ = column;
+    return;
+  }
+}
+
+double CsvSampleReader::parse_number(std::string_view field, std::size_t column) const {
+  const std::string_view text = trim(field);
+  std::string_view digits = text;
+  if (!digits.empty() && digits.front() == '+')
+    digits.remove_prefix(1);
+  double x = 0.0;
+  const auto r = std::from_chars(digits.data(), digits.data() + digits.size(), x);
+  if (text.empty())
+    fail("column " + names_[column] + ": empty field");
+  if (r.ec == std::errc::result_out_of_range) {
+    fail("column " + names_[column] + ": " + quoted(text) + " is out of range");
+  }
+  if (r.ec != std::errc() || r.ptr != digits.data() + digits.size()) {
+    fail("column " + names_[column] + ": " + quoted(text) + " is not a number");
+  }
+  if (!std::isfinite(x)) {
+    fail("column " + names_[column] + ": " + quoted(text) + " is not a finite number");
+  }
+  return x;
+}
+
+std::uint32_t CsvSampleReader::parse_counter(std::string_view field, std::size_t column) const {
+  const std::string_view text = trim(field);
+  std::uint64_t n = 0;
+  const auto r = std::from_chars(text.data(), text.data() + text.size(), n);
+  if (text.empty())
+    fail("column " + names_[column] + ": empty field");
+  if (r.ec != std::errc() || r.ptr != text.data() + text.size() ||
+      n > std::numeric_limits<std::uint32_t>::max()) {
+    fail("column " + names_[column] + ": " + quoted(text) +
+         " is not a sample counter (an integer from 0 to 4294967295)");
+  }
+  return static_cast<std::uint32_t>(n);
+}
+
+void CsvSampleReader::parse_fields(est::RawSample& out) {
+  std::string_view rest(line_);
+  for (std::size_t i = 0; i < roles_.size(); ++i) {
+    const std::size_t comma = rest.find(',');
+    const std::string_view field = rest.substr(0, comma);
+    rest.remove_prefix(comma == std::string_view::npos ? rest.size() : comma + 1);
+    switch (roles_[i]) {
+      case Role::kIgnore:
+        break;
+      case Role::kTime:
+        out.t_s = parse_number(field, i);
+        break;
+      case Role::kGx:
+        out.gyro.x() = parse_number(field, i);
+        break;
+      case Role::kGy:
+        out.gyro.y() = parse_number(field, i);
+        break;
+      case Role::kGz:
+        out.gyro.z() = parse_number(field, i);
+        break;
+      case Role::kAx:
+        out.accel.x() = parse_number(field, i);
+        break;
+      case Role::kAy:
+        out.accel.y() = parse_number(field, i);
+        break;
+      case Role::kAz:
+        out.accel.z() = parse_number(field, i);
+        break;
+      case Role::kTemp:
+        out.temp_c = parse_number(field, i);
+        break;
+      case Role::kCounter:
+        out.counter = parse_counter(field, i);
+        break;
+    }
+  }
+}
+
+bool CsvSampleReader::next(est::RawSample& out) {
+  if (!read_content_line())
+    return false;
+  const std::size_t n_fields =
+      1 + static_cast<std::size_t>(std::count(line_.begin(), line_.end(), ','));
+  if (n_fields != roles_.size()) {
+    fail("expected " + std::to_string(roles_.size()) + " fields as in the header, found " +
+         std::to_string(n_fields));
+  }
+  out = est::RawSample{};
+  parse_fields(out);
+  if (!uses_time_column())
+    out.t_s = static_cast<double>(samples_) / settings_.fixed_rate_hz;
+  if (have_prev_ && out.t_s < prev_t_) {
+    fail("time goes backwards: " + format_number(out.t_s) + " s after " + format_number(prev_t_) +
+         " s");
+  }
+  out.has_temp = has_temp();
+  out.has_counter = has_counter();
+  if (out.has_counter && have_prev_ && out.counter != prev_counter_ + 1u) {
+    out.flags |= est::kCounterGap;
+  }
+  have_prev_ = true;
+  prev_t_ = out.t_s;
+  prev_counter_ = out.counter;
+  ++samples_;
+  return true;
+}
+
+}  // namespace gaitd::drivers

@@ -1,0 +1,285 @@
+// gaitd-offline as a process: the simulated walk, replay of a written recording, the unit
+// flags, and the exit code and message for bad input.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "gaitd/estimator/simulation.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+using ::testing::StartsWith;
+
+struct Result {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> out;
+  std::istringstream in(text);
+  for (std::string l; std::getline(in, l);)
+    out.push_back(l);
+  return out;
+}
+
+class GaitdOffline : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    dir_ = fs::temp_directory_path() /
+           ("gaitd_offline_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  fs::path file(const std::string& name) const { return dir_ / name; }
+
+  fs::path write(const std::string& name, const std::string& text) const {
+    std::ofstream(file(name), std::ios::binary) << text;
+    return file(name);
+  }
+
+  // Runs gaitd-offline with args (a shell word list), capturing stdout and stderr.
+  Result run(const std::string& args, const std::string& stdin_from = "") const {
+    const fs::path out = file("stdout.txt"), err = file("stderr.txt");
+    std::string cmd = std::string("'") + GAITD_OFFLINE_EXE + "' " + args + " >'" + out.string() +
+                      "' 2>'" + err.string() + "'";
+    if (!stdin_from.empty())
+      cmd += " <'" + stdin_from + "'";
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = slurp(out);
+    r.err = slurp(err);
+    return r;
+  }
+
+  std::string quoted(const fs::path& p) const { return "'" + p.string() + "'"; }
+
+  fs::path dir_;
+};
+
+std::vector<nlohmann::json> strides_of(const std::string& jsonl) {
+  std::vector<nlohmann::json> out;
+  for (const std::string& l : lines_of(jsonl))
+    out.push_back(nlohmann::json::parse(l));
+  return out;
+}
+
+void expect_paper_walk(const std::vector<nlohmann::json>& strides) {
+  EXPECT_GE(strides.size(), 21u);
+  EXPECT_LE(strides.size(), 23u);
+  for (const auto& s : strides) {
+    EXPECT_TRUE(s["valid"].get<bool>()) << s.dump();
+    EXPECT_NEAR(s["length_m"].get<double>(), 1.10, 0.01) << s.dump();
+  }
+}
+
+TEST_F(GaitdOffline, SimulatedNoiselessWalk) {
+  const Result r = run("--simulate");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_paper_walk(strides_of(r.out));
+  EXPECT_THAT(r.err, HasSubstr("RMSE_theta"));
+  EXPECT_THAT(r.err, HasSubstr("RMSE_d"));
+  EXPECT_EQ(lines_of(r.err).size(), 1u) << r.err;
+}
+
+TEST_F(GaitdOffline, WrittenRecordingReplaysExactly) {
+  // A noisy walk at a temperature between the points of a temperature-indexed table.
+  const Result direct =
+      run("--simulate --sim-quality high --seed 7 --sim-temp 28 --sim-duration 12 "
+          "--sim-calibration-temps 15,20,25,30,35 --trajectory " +
+          quoted(file("traj_direct.csv")) + " --sim-write-sensor " + quoted(file("sensor.csv")) +
+          " --sim-write-calibration " + quoted(file("cal.json")) + " --sim-write-truth " +
+          quoted(file("truth.csv")));
+  ASSERT_EQ(direct.exit_code, 0) << direct.err;
+  ASSERT_FALSE(direct.out.empty());
+  const Result replay =
+      run("--input " + quoted(file("sensor.csv")) + " --calibration " + quoted(file("cal.json")) +
+          " --trajectory " + quoted(file("traj_replay.csv")));
+  ASSERT_EQ(replay.exit_code, 0) << replay.err;
+  EXPECT_EQ(replay.out, direct.out);
+  EXPECT_EQ(slurp(file("traj_replay.csv")), slurp(file("traj_direct.csv")));
+  EXPECT_THAT(replay.err, HasSubstr("at 200 Hz (1/median time step)"));
+
+  // The same through stdin.
+  const Result piped =
+      run("--input - --calibration " + quoted(file("cal.json")), file("sensor.csv"));
+  ASSERT_EQ(piped.exit_code, 0) << piped.err;
+  EXPECT_EQ(piped.out, direct.out);
+
+  // The side files: the truth has one row per sensor sample, the trajectory too.
+  const auto sensor = lines_of(slurp(file("sensor.csv")));
+  const auto truth = lines_of(slurp(file("truth.csv")));
+  const auto traj = lines_of(slurp(file("traj_direct.csv")));
+  ASSERT_EQ(truth.size(), sensor.size());
+  EXPECT_EQ(sensor[2], "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,temp_c,counter");
+  EXPECT_EQ(truth[2], "time_s,qw,qx,qy,qz,px,py,pz,phase");
+  EXPECT_EQ(traj[0], "time_s,qw,qx,qy,qz,px,py,pz");
+  EXPECT_EQ(traj.size(), sensor.size() - 2);  // no comment lines
+}
+
+// A noiseless walk written in physical units, as a lab's CSV export would be.
+void write_physical_csv(const fs::path& path, bool deg_and_g) {
+  const double kg = 9.81;
+  const gaitd::est::sim::Trajectory traj;
+  std::ofstream out(path);
+  out << "# simulated walk in " << (deg_and_g ? "deg/s and g" : "rad/s and m/s2") << "\n";
+  out << "acc_x,acc_y,acc_z,gyro_x,gyro_y,gyro_z,time_s\n";
+  out.precision(17);
+  for (const auto& s : traj.samples()) {
+    const Eigen::Vector3d w =
+        deg_and_g ? Eigen::Vector3d(s.omega_b / gaitd::est::sim::kDeg) : s.omega_b;
+    const Eigen::Vector3d f = deg_and_g ? Eigen::Vector3d(s.f_b / kg) : s.f_b;
+    out << f.x() << ',' << f.y() << ',' << f.z() << ',' << w.x() << ',' << w.y() << ',' << w.z()
+        << ',' << s.t_s << '\n';
+  }
+}
+
+TEST_F(GaitdOffline, UnitFlags) {
+  write_physical_csv(file("dg.csv"), true);
+  const Result r = run("--input " + quoted(file("dg.csv")) + " --gyro-unit deg/s --accel-unit g");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  expect_paper_walk(strides_of(r.out));
+
+  write_physical_csv(file("si.csv"), false);
+  const Result si = run("--input " + quoted(file("si.csv")) + " --gyro-unit rad/s --rate 200");
+  ASSERT_EQ(si.exit_code, 0) << si.err;
+  expect_paper_walk(strides_of(si.out));
+  EXPECT_THAT(si.err, HasSubstr("(--rate)"));
+}
+
+TEST_F(GaitdOffline, BadInputNamesFileAndLine) {
+  const std::string header = "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n";
+  const fs::path bad =
+      write("bad.csv", header + "0,0,0,0,0,0,9.81\n# c\n0.005,0,zero,0,0,0,9.81\n");
+  Result r = run("--input " + quoted(bad));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err, "gaitd-offline: error: " + bad.string() +
+                       ":4: column gyro_y: 'zero' is not a number\n");
+  EXPECT_TRUE(r.out.empty());
+
+  const fs::path back = write("back.csv", header + "0.01,0,0,0,0,0,9.81\n0.005,0,0,0,0,0,9.81\n");
+  r = run("--input " + quoted(back));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr(back.string() + ":3: time goes backwards"));
+
+  r = run("--input " + quoted(write("cols.csv", "time_s,gyro_x,gyro_y,acc_x,acc_y,acc_z\n")));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("cols.csv:1: missing column in the header: gyro_z"));
+
+  r = run("--input " + quoted(write("empty.csv", "")));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("empty.csv: empty file"));
+
+  r = run("--input " + quoted(file("nonexistent.csv")));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("nonexistent.csv: cannot open the input file"));
+
+  r = run("--input " + quoted(write("one.csv", header + "0,0,0,0,0,0,9.81\n")));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("cannot estimate the sample rate"));
+}
+
+TEST_F(GaitdOffline, BadCalibrationNamesFileAndLine) {
+  const fs::path csv = write("ok.csv", "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n");
+  const fs::path cal =
+      write("cal.json",
+            "{\n  \"format\": \"gaitd-calibration\",\n  \"version\": 1\n  \"points\": []\n}\n");
+  Result r = run("--input " + quoted(csv) + " --calibration " + quoted(cal));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, StartsWith("gaitd-offline: error: " + cal.string() + ":4: JSON syntax error"));
+  EXPECT_EQ(lines_of(r.err).size(), 1u);
+
+  const fs::path cal2 =
+      write("cal2.json", R"({"format": "gaitd-calibration", "version": 1, "points": [
+      {"temp_c": 25, "gyro": {"scale": [1, 1], "bias": [0, 0, 0]}, "accel": {"scale": [1, 1, 1], "bias": [0, 0, 0]}}]})");
+  r = run("--input " + quoted(csv) + " --calibration " + quoted(cal2));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err,
+              HasSubstr("cal2.json: points[0].gyro.scale: expected 3 numbers or a 3×3 array"));
+}
+
+TEST_F(GaitdOffline, UsageErrors) {
+  const fs::path csv = write("ok.csv", "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n");
+  const fs::path cal = write("c.json", "{}");
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"", "give --input FILE"},
+      {"--input " + quoted(csv) + " --calibration " + quoted(cal) + " --gyro-unit deg/s",
+       "--gyro-unit cannot be used with --calibration"},
+      {"--input " + quoted(csv) + " --calibration " + quoted(cal) + " --accel-unit g",
+       "--accel-unit cannot be used with --calibration"},
+      {"--simulate --input " + quoted(csv), "--input cannot be used with --simulate"},
+      {"--simulate --rate 100", "--rate cannot be used with --simulate"},
+      {"--input " + quoted(csv) + " --sim-rate 100", "--sim-rate needs --simulate"},
+      {"--input " + quoted(csv) + " --gyro-unit furlong/s", "--gyro-unit"},
+      {"--simulate --cycles 3", "--cycles"},
+      {"--simulate --min-swing 3", "estimator settings: "},
+      {"--simulate --sim-calibration-temps 25,25", "--sim-calibration-temps"},
+      {"--simulate --strides - --trajectory -", "only one output can go to stdout"},
+      {"--simulate --no-such-option", "no-such-option"},
+  };
+  for (const auto& [args, message] : cases) {
+    const Result r = run(args);
+    EXPECT_EQ(r.exit_code, 2) << args;
+    EXPECT_THAT(r.err, HasSubstr(message)) << args;
+    EXPECT_THAT(r.err, StartsWith("gaitd-offline: error: ")) << args;
+    EXPECT_EQ(lines_of(r.err).size(), 1u) << args << "\n" << r.err;
+  }
+}
+
+TEST_F(GaitdOffline, HelpExplainsTheOptions) {
+  const Result r = run("--help");
+  EXPECT_EQ(r.exit_code, 0);
+  for (const char* word : {"--input",
+                           "--gyro-unit",
+                           "--accel-unit",
+                           "--rate",
+                           "--calibration",
+                           "--strides",
+                           "--trajectory",
+                           "--detector",
+                           "--cycles",
+                           "--no-slerp",
+                           "--end-reference",
+                           "--gravity",
+                           "--max-swing",
+                           "--simulate",
+                           "--sim-duration",
+                           "--sim-rate",
+                           "--sim-temp",
+                           "--sim-quality",
+                           "--seed",
+                           "--sim-heading-change",
+                           "--sim-calibration-temps",
+                           "--sim-write-sensor",
+                           "--sim-write-truth",
+                           "--sim-write-calibration",
+                           "deg/s",
+                           "[default: "}) {
+    EXPECT_THAT(r.out, HasSubstr(word));
+  }
+}
+
+}  // namespace

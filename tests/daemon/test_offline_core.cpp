@@ -1,0 +1,131 @@
+// The pieces of gaitd-offline: rate estimation, the stride JSON line, the counters summary.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <vector>
+
+#include "csv_output.hpp"
+#include "number_format.hpp"
+#include "offline_pipeline.hpp"
+#include "rate_estimate.hpp"
+#include "stride_json.hpp"
+
+namespace gaitd::offline {
+namespace {
+
+TEST(RateEstimate, MedianStep) {
+  std::vector<double> t;
+  for (int k = 0; k < 500; ++k)
+    t.push_back(k / 204.8);
+  EXPECT_EQ(estimate_rate_hz(t), 204.8);
+  // A few gaps and repeated stamps do not move the median.
+  t[100] = t[99];
+  t[300] += 0.5 / 204.8;
+  for (std::size_t k = 400; k < t.size(); ++k)
+    t[k] += 0.1;
+  EXPECT_EQ(estimate_rate_hz(t), 204.8);
+}
+
+TEST(RateEstimate, MostlyRepeatedStampsUseTheMeanStep) {
+  std::vector<double> t;
+  for (int k = 0; k < 400; ++k)
+    t.push_back((k / 2) * 0.01);                       // each stamp twice
+  EXPECT_NEAR(estimate_rate_hz(t), 399 / 1.99, 1e-3);  // 400 samples over 1.99 s
+}
+
+TEST(RateEstimate, NoPositiveStep) {
+  EXPECT_EQ(estimate_rate_hz(std::vector<double>{}), 0.0);
+  EXPECT_EQ(estimate_rate_hz(std::vector<double>{1.0}), 0.0);
+  EXPECT_EQ(estimate_rate_hz(std::vector<double>{1.0, 1.0, 1.0}), 0.0);
+}
+
+est::StrideResult a_stride() {
+  est::StrideResult s;
+  s.index = 3;
+  s.t_start_s = 1.0;
+  s.t_heel_off_s = 1.5;
+  s.t_end_s = 2.32;
+  s.duration_s = 1.32;
+  s.stance_s = 0.5;
+  s.swing_s = 0.82;
+  s.length_m = 1.0999999999999996;
+  s.displacement_r = {1.1, -0.0000001, 0.001};
+  s.heading_change_rad = 0.1;
+  s.attitude_end.q = est::from_euler(0.0, -30.0 * 3.14159265358979323846 / 180.0, 0.0);
+  s.n_samples = 164;
+  return s;
+}
+
+TEST(StrideJson, HasEveryFieldAndNoNulls) {
+  const nlohmann::json j = nlohmann::json::parse(stride_json(a_stride()));
+  for (const char* key :
+       {"index", "t_start_s", "t_heel_off_s", "t_end_s", "length_m", "duration_s", "stance_s",
+        "swing_s", "displacement_m", "heading_change_deg", "max_clearance_m", "speed_mps", "q_end",
+        "euler_end_deg", "slerp_correction_deg", "valid"}) {
+    EXPECT_TRUE(j.contains(key)) << key;
+  }
+  for (const auto& [key, value] : j.items())
+    EXPECT_FALSE(value.is_null()) << key;
+  EXPECT_FALSE(j.contains("reason"));
+  EXPECT_EQ(j["index"], 3);
+  EXPECT_EQ(j["length_m"], 1.1);           // rounded to the micrometre
+  EXPECT_EQ(j["displacement_m"][1], 0.0);  // not -0.0
+  EXPECT_EQ(j["heading_change_deg"], 5.7296);
+  EXPECT_EQ(j["euler_end_deg"][1], -30.0);
+  EXPECT_EQ(j["q_end"].size(), 4u);
+  EXPECT_EQ(j["valid"], true);
+}
+
+TEST(StrideJson, ReasonOnlyWhenInvalid) {
+  est::StrideResult s = a_stride();
+  s.reasons = est::kTooShort | est::kSampleCounterGap;
+  const nlohmann::json j = nlohmann::json::parse(stride_json(s));
+  EXPECT_EQ(j["valid"], false);
+  EXPECT_EQ(j["reason"], "too_short,counter_gap");
+  EXPECT_EQ(stride_json(s).find('\n'), std::string::npos);
+}
+
+TEST(CountersSummary, ListsOnlyNonZeroConditions) {
+  est::EstimatorCounters c;
+  c.samples = 100;
+  c.strides = 3;
+  EXPECT_EQ(counters_summary(c), "");
+  c.saturated = 2;
+  c.time_jumps = 1;
+  EXPECT_EQ(counters_summary(c), "saturated=2 time_jumps=1");
+}
+
+TEST(NumberFormat, ShortestExactAndRounded) {
+  std::string s;
+  append_number(s, 0.1);
+  s += ' ';
+  append_number(s, 1.0 / 3.0);
+  s += ' ';
+  append_number(s, 25.0);
+  EXPECT_EQ(s, "0.1 0.3333333333333333 25");
+  EXPECT_EQ(rounded(-1e-9, 6), 0.0);
+  EXPECT_FALSE(std::signbit(rounded(-1e-9, 6)));
+  EXPECT_EQ(rounded(1.23456789, 4), 1.2346);
+}
+
+TEST(SensorCsvWriter, WritesTheOfflineFormat) {
+  std::ostringstream out;
+  SensorCsvWriter w(out, "line one\nline two");
+  est::RawSample s;
+  s.t_s = 0.005;
+  s.gyro = {0.1, -0.2, 0.3};
+  s.accel = {1, 2, 3};
+  s.temp_c = 25;
+  s.counter = 7;
+  w.write(s);
+  EXPECT_EQ(out.str(),
+            "# line one\n# line two\n"
+            "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,temp_c,counter\n"
+            "0.005,0.1,-0.2,0.3,1,2,3,25,7\n");
+}
+
+}  // namespace
+}  // namespace gaitd::offline

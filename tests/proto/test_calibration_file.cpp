@@ -1,0 +1,224 @@
+// The calibration file (proto/calibration-file.md): round trip, the two scale forms, and one
+// error message per kind of mistake, each naming the key path or the line.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "gaitd/proto/calibration_file.hpp"
+
+namespace gaitd::proto {
+namespace {
+
+using ::testing::AllOf;
+using ::testing::HasSubstr;
+using ::testing::Not;
+using ::testing::StartsWith;
+
+// A minimal valid document with `points` spliced in.
+std::string doc(const std::string& points) {
+  return R"({"format": "gaitd-calibration", "version": 1, "points": )" + points + "}";
+}
+
+const std::string kPoint =
+    R"({"temp_c": 25, "gyro": {"scale": [1, 2, 3], "bias": [0.1, 0.2, 0.3]},
+        "accel": {"scale": [1, 1, 1], "bias": [0, 0, 0]}})";
+
+// The message of the ConfigError that parsing `text` throws (fails the test if none).
+std::string error_of(const std::string& text, const std::string& source = "cal.json") {
+  try {
+    parse_calibration_json(text, source);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "no ConfigError for: " << text;
+  return {};
+}
+
+est::CalibrationTable awkward_table() {
+  est::CalibrationPoint cold;
+  cold.temp_c = -5.125;
+  cold.gyro_scale << 0.2291831180523293, 1e-3, -2e-4, 1.0 / 3.0, 0.23, 5e-300, 0, 0, 0.229;
+  cold.gyro_bias = {-0.0123, 1.0 / 7.0, 2.5e-9};
+  cold.accel_scale = Eigen::Vector3d(0.0101, 0.0102, 0.0103).asDiagonal();
+  cold.accel_bias = {0.15, -0.15, 1e17};
+  est::CalibrationPoint warm = cold;
+  warm.temp_c = 35.0;
+  warm.gyro_scale(2, 2) = 0.25;
+  warm.accel_bias.x() = 0.1 + 0.2;
+  est::CalibrationTable t;
+  EXPECT_EQ(t.set_points({warm, cold}), "");
+  return t;
+}
+
+TEST(CalibrationFile, RoundTripIsExact) {
+  const est::CalibrationTable table = awkward_table();
+  CalibrationMeta meta{"left foot", "bench, 2024-05-02", "V", "V \"raw\""};
+  const std::string text = write_calibration_json(table, meta);
+  CalibrationMeta back_meta;
+  const est::CalibrationTable back = parse_calibration_json(text, "rt.json", &back_meta);
+  ASSERT_EQ(back.points().size(), 2u);
+  for (std::size_t i = 0; i < 2; ++i) {
+    const auto& a = table.points()[i];
+    const auto& b = back.points()[i];
+    EXPECT_EQ(a.temp_c, b.temp_c);
+    EXPECT_EQ(a.gyro_scale, b.gyro_scale) << i;  // bit for bit
+    EXPECT_EQ(a.gyro_bias, b.gyro_bias);
+    EXPECT_EQ(a.accel_scale, b.accel_scale);
+    EXPECT_EQ(a.accel_bias, b.accel_bias);
+  }
+  EXPECT_EQ(back_meta.sensor, "left foot");
+  EXPECT_EQ(back_meta.description, "bench, 2024-05-02");
+  EXPECT_EQ(back_meta.gyro_unit_note, "V");
+  EXPECT_EQ(back_meta.accel_unit_note, "V \"raw\"");
+  EXPECT_EQ(write_calibration_json(back, back_meta), text);
+}
+
+TEST(CalibrationFile, WriterUsesTheDiagonalFormWhenItCan) {
+  const std::string text = write_calibration_json(awkward_table());
+  EXPECT_THAT(text, HasSubstr("\"accel\": {\"scale\": [0.0101, 0.0102, 0.0103]"));
+  EXPECT_THAT(text, HasSubstr("\"gyro\": {\"scale\": [[0.2291831180523293, 0.001, -0.0002]"));
+  EXPECT_THAT(text, Not(HasSubstr("sensor")));  // empty free text is left out
+}
+
+TEST(CalibrationFile, DiagonalAndMatrixFormsAgree) {
+  const est::CalibrationTable diag = parse_calibration_json(doc("[" + kPoint + "]"), "d.json");
+  const est::CalibrationTable full = parse_calibration_json(
+      doc(R"([{"temp_c": 25, "gyro": {"scale": [[1, 0, 0], [0, 2, 0], [0, 0, 3]],
+                                     "bias": [0.1, 0.2, 0.3]},
+               "accel": {"scale": [[1, 0, 0], [0, 1, 0], [0, 0, 1]], "bias": [0, 0, 0]}}])"),
+      "m.json");
+  EXPECT_EQ(diag.points()[0].gyro_scale, full.points()[0].gyro_scale);
+  EXPECT_EQ(diag.points()[0].gyro_scale, Eigen::Vector3d(1, 2, 3).asDiagonal().toDenseMatrix());
+  EXPECT_EQ(diag.points()[0].gyro_bias, Eigen::Vector3d(0.1, 0.2, 0.3));
+}
+
+TEST(CalibrationFile, MatrixRowsAreRows) {
+  const est::CalibrationTable t = parse_calibration_json(
+      doc(R"([{"temp_c": 20, "gyro": {"scale": [[1, 2, 0], [0, 1, 0], [0, 0, 1]], "bias": [0, 0, 0]},
+               "accel": {"scale": [1, 1, 1], "bias": [0, 0, 0]}}])"),
+      "r.json");
+  EXPECT_EQ(t.points()[0].gyro_scale(0, 1), 2.0);
+  EXPECT_EQ(t.points()[0].gyro_scale(1, 0), 0.0);
+}
+
+TEST(CalibrationFile, PointsAreSortedByTemperature) {
+  std::string p30 = kPoint;
+  p30.replace(p30.find("25"), 2, "30");
+  const est::CalibrationTable t = parse_calibration_json(doc("[" + p30 + "," + kPoint + "]"), "s");
+  EXPECT_EQ(t.min_temp_c(), 25.0);
+  EXPECT_EQ(t.max_temp_c(), 30.0);
+}
+
+TEST(CalibrationFile, ErrorsNameTheKeyPath) {
+  const std::string bad_scale =
+      R"({"temp_c": 30, "gyro": {"scale": [1, 2], "bias": [0, 0, 0]},
+          "accel": {"scale": [1, 1, 1], "bias": [0, 0, 0]}})";
+  std::string p30 = kPoint, p35 = kPoint;
+  p30.replace(p30.find("25"), 2, "30");
+  p35.replace(p35.find("25"), 2, "35");
+  EXPECT_EQ(error_of(doc("[" + kPoint + "," + p35 + "," + bad_scale + "]")),
+            "cal.json: points[2].gyro.scale: expected 3 numbers or a 3×3 array");
+  EXPECT_EQ(
+      error_of(doc(R"([{"temp_c": 25, "gyro": {"scale": [[1,0,0],[0,1,0],[0,1]], "bias": [0,0,0]},
+                              "accel": {"scale": [1,1,1], "bias": [0,0,0]}}])")),
+      "cal.json: points[0].gyro.scale: expected 3 numbers or a 3×3 array");
+  EXPECT_EQ(error_of(doc(R"([{"temp_c": 25, "gyro": {"scale": [1,1,1], "bias": [0,0,0]},
+                              "accel": {"scale": [1,1,1], "bias": [0,"x",0]}}])")),
+            R"(cal.json: points[0].accel.bias: expected 3 numbers, found [0,"x",0])");
+  EXPECT_EQ(error_of(doc(R"([{"temp_c": "warm", "gyro": {"scale": [1,1,1], "bias": [0,0,0]},
+                              "accel": {"scale": [1,1,1], "bias": [0,0,0]}}])")),
+            R"(cal.json: points[0].temp_c: expected a number, found "warm")");
+  EXPECT_EQ(error_of(doc(R"([{"temp_c": 25, "accel": {"scale": [1,1,1], "bias": [0,0,0]}}])")),
+            "cal.json: points[0].gyro: missing");
+  EXPECT_EQ(error_of(doc(R"([{"temp_c": 25, "gyro": {"scale": [1,1,1]},
+                              "accel": {"scale": [1,1,1], "bias": [0,0,0]}}])")),
+            "cal.json: points[0].gyro.bias: missing");
+  EXPECT_THAT(
+      error_of(doc(R"([{"temp_c": 25, "gyro": {"scale": [1,1,1], "bias": [0,0,0], "biass": 1},
+                                "accel": {"scale": [1,1,1], "bias": [0,0,0]}}])")),
+      StartsWith("cal.json: points[0].gyro.biass: unknown key"));
+  EXPECT_EQ(error_of(doc("[" + kPoint + ", 7]")),
+            "cal.json: points[1]: expected an object with temp_c, gyro and accel");
+  EXPECT_EQ(error_of(doc("[]")), "cal.json: points: expected at least one temperature point");
+  EXPECT_EQ(error_of(doc("{}")), "cal.json: points: expected an array of temperature points");
+}
+
+TEST(CalibrationFile, ErrorsInTheHeader) {
+  const std::string points = R"(, "points": [)" + kPoint + "]}";
+  EXPECT_EQ(error_of("[1, 2]"), "cal.json: expected a JSON object at the top level");
+  EXPECT_THAT(error_of(R"({"version": 1)" + points), StartsWith("cal.json: format: missing"));
+  EXPECT_EQ(error_of(R"({"format": "gaitd-cal", "version": 1)" + points),
+            R"(cal.json: format: expected "gaitd-calibration", found "gaitd-cal")");
+  EXPECT_EQ(error_of(R"({"format": "gaitd-calibration", "version": 2)" + points),
+            "cal.json: version: version 2 is not supported (this gaitd reads version 1)");
+  EXPECT_EQ(error_of(R"({"format": "gaitd-calibration", "version": "1")" + points),
+            R"(cal.json: version: expected an integer, found "1")");
+  EXPECT_EQ(error_of(R"({"format": "gaitd-calibration", "version": 1, "sensor": 3)" + points),
+            "cal.json: sensor: expected a string, found 3");
+  EXPECT_THAT(error_of(R"({"format": "gaitd-calibration", "version": 1, "sensors": "a")" + points),
+              StartsWith("cal.json: sensors: unknown key (expected format, version, sensor"));
+}
+
+TEST(CalibrationFile, SemanticErrorsUseTheTablesWords) {
+  EXPECT_THAT(error_of(doc("[" + kPoint + "," + kPoint + "]")),
+              StartsWith("cal.json: points: two points at the same temperature 25"));
+  EXPECT_THAT(error_of(doc(R"([{"temp_c": 25, "gyro": {"scale": [1, 0, 1], "bias": [0,0,0]},
+                                "accel": {"scale": [1,1,1], "bias": [0,0,0]}}])")),
+              AllOf(StartsWith("cal.json: points: "), HasSubstr("gyro scale matrix is singular")));
+}
+
+TEST(CalibrationFile, SyntaxErrorNamesTheLine) {
+  const std::string text =
+      "{\n"
+      "  \"format\": \"gaitd-calibration\",\n"
+      "  \"version\": 1,\n"
+      "  \"points\": [1, 2,, 3]\n"
+      "}\n";
+  try {
+    parse_calibration_json(text, "cal.json");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(e.line(), 4u);
+    EXPECT_EQ(e.file(), "cal.json");
+    EXPECT_THAT(e.what(), StartsWith("cal.json:4: JSON syntax error: syntax error"));
+  }
+  EXPECT_THAT(error_of("{\n\"format\": \"gaitd-calibration\",\n"),
+              StartsWith("cal.json:3: JSON syntax error"));
+  EXPECT_THAT(error_of(""), StartsWith("cal.json:1: JSON syntax error"));
+}
+
+TEST(CalibrationFile, LoadAndSaveFiles) {
+  const auto dir =
+      std::filesystem::temp_directory_path() /
+      ("gaitd_test_cal_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
+  std::filesystem::create_directories(dir);
+  const auto path = dir / "imu.json";
+  save_calibration_file(path, awkward_table(), {"imu", "", "", ""});
+  CalibrationMeta meta;
+  const est::CalibrationTable t = load_calibration_file(path, &meta);
+  EXPECT_EQ(meta.sensor, "imu");
+  EXPECT_EQ(t.points().size(), 2u);
+
+  std::ofstream(path) << doc("[]");
+  try {
+    load_calibration_file(path);
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_EQ(std::string(e.what()),
+              path.string() + ": points: expected at least one temperature point");
+  }
+  try {
+    load_calibration_file(dir / "missing.json");
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_THAT(e.what(), HasSubstr("missing.json: cannot open"));
+  }
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace gaitd::proto
