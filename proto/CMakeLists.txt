@@ -10,3 +10,7 @@ target_include_directories(gaitd_proto PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/includ
 target_link_libraries(gaitd_proto
   PUBLIC gaitd::estimator
   PRIVATE nlohmann_json::nlohmann_json gaitd::warnings)
+
+# Each family of formats / transports adds its sources and tests in a fragment of its own.
+include(${CMAKE_CURRENT_SOURCE_DIR}/uart.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/can.cmake OPTIONAL)

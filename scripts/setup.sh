@@ -6,6 +6,9 @@
 # in C++20 mode (asio/awaitable.hpp uses std::exchange without <utility>), so gaitd uses
 # libboost1.81-dev, which Debian 12 also ships; the two conflict, so libboost-dev is not
 # installed.
+#
+# user-mode-linux, kmod, can-utils and iproute2 run the SocketCAN tests on a virtual CAN bus
+# inside a User-Mode Linux guest when the host kernel has no CAN (tests/vcan/).
 set -eu
 
 PACKAGES="
@@ -14,7 +17,8 @@ PACKAGES="
   libboost1.81-dev
   libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  nlohmann-json3-dev libcli11-dev
+  nlohmann-json3-dev libcli11-dev libtomlplusplus-dev
+  user-mode-linux kmod can-utils iproute2
   python3 python3-numpy python3-matplotlib
 "
 
