@@ -16,10 +16,11 @@ option(GAITD_BUILD_BENCH "Build the Google Benchmark benchmarks in bench/" ON)
 include(CTest)  # BUILD_TESTING, ON by default
 
 # Warnings for the project's own targets (dependencies are included as system headers).
+# Not -Wnull-dereference: after inlining it fires inside Boost.Asio's own headers.
 add_library(gaitd_warnings INTERFACE)
 target_compile_options(gaitd_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor -Wold-style-cast -Wcast-align
-  -Woverloaded-virtual -Wnull-dereference -Wformat=2 -Wimplicit-fallthrough
+  -Woverloaded-virtual -Wformat=2 -Wimplicit-fallthrough
   -Wmisleading-indentation -Wduplicated-cond -Wlogical-op
   $<$<BOOL:${GAITD_WERROR}>:-Werror>)
 add_library(gaitd::warnings ALIAS gaitd_warnings)
