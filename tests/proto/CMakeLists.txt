@@ -7,3 +7,4 @@ gaitd_add_test(test_proto
 # Each family of formats / transports adds its sources and tests in a fragment of its own.
 include(${CMAKE_CURRENT_SOURCE_DIR}/uart.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/can.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/candump.cmake OPTIONAL)
