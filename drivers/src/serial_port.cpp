@@ -14,7 +14,7 @@ SerialByteSource::SerialByteSource(asio::io_context& io, SerialSettings settings
       timer_(io),
       on_bytes_(std::move(on_bytes)),
       on_state_(std::move(on_state)),
-      backoff_(s_.reopen_initial_s, s_.reopen_max_s) {}
+      backoff_(s_.backoff) {}
 
 SerialByteSource::~SerialByteSource() {
   stop();
@@ -35,7 +35,7 @@ void SerialByteSource::stop() {
 }
 
 void SerialByteSource::set_state(LinkState s, const std::string& detail) {
-  if (s == state_ && s != LinkState::kDown)
+  if (s == state_ && s != LinkState::kDown && s != LinkState::kAbsent)
     return;
   state_ = s;
   if (on_state_)
@@ -62,7 +62,9 @@ void SerialByteSource::try_open() {
     ++counters_.open_failures;
     boost::system::error_code ignored;
     port_.close(ignored);
-    fail(s_.device + ": " + ec.message());
+    fail(s_.device + ": " + ec.message(), ec == boost::system::errc::no_such_file_or_directory ||
+                                              ec == boost::system::errc::no_such_device ||
+                                              ec == boost::system::errc::no_such_device_or_address);
     return;
   }
   ++counters_.opens;
@@ -89,7 +91,8 @@ void SerialByteSource::read_more() {
           boost::system::error_code ignored;
           port_.close(ignored);
           fail(s_.device + ": " +
-               (ec == asio::error::eof ? std::string("device closed") : ec.message()));
+                   (ec == asio::error::eof ? std::string("device closed") : ec.message()),
+               false);
           return;
         }
         read_more();
@@ -97,12 +100,11 @@ void SerialByteSource::read_more() {
 }
 
 // Reports the link down and retries after the next backoff interval.
-void SerialByteSource::fail(const std::string& what) {
-  set_state(LinkState::kDown, what);
+void SerialByteSource::fail(const std::string& what, bool absent) {
+  set_state(absent ? LinkState::kAbsent : LinkState::kDown, what);
   if (!running_)
     return;
-  const double wait_s = backoff_.next();
-  timer_.expires_after(std::chrono::microseconds(static_cast<long long>(wait_s * 1e6)));
+  timer_.expires_after(backoff_.next());
   timer_.async_wait(
       [this, alive = std::weak_ptr<int>(alive_)](const boost::system::error_code& ec) {
         if (alive.expired() || ec || !running_)

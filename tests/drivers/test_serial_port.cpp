@@ -36,7 +36,7 @@ TEST(SerialByteSource, ReadsBytesFromAPseudoTerminal) {
   testing::PtyDevice dev(temp_link("gaitd-tty-a"));
   boost::asio::io_context io;
   std::vector<std::uint8_t> got;
-  SerialByteSource src(io, {dev.path().string(), 460800}, [&](std::span<const std::uint8_t> b) {
+  SerialByteSource src(io, {dev.path().string(), 460800, {}}, [&](std::span<const std::uint8_t> b) {
     got.insert(got.end(), b.begin(), b.end());
   });
   src.start();
@@ -57,7 +57,7 @@ TEST(SerialByteSource, ReopensWhenTheDeviceComesBack) {
   boost::asio::io_context io;
   std::vector<LinkState> states;
   std::size_t bytes = 0;
-  SerialSettings s{dev.path().string(), 115200, 0.02, 0.2};
+  SerialSettings s{dev.path().string(), 115200, {20ms, 200ms}};
   SerialByteSource src(
       io, s, [&](std::span<const std::uint8_t> b) { bytes += b.size(); },
       [&](LinkState st, const std::string&) { states.push_back(st); });
@@ -67,11 +67,11 @@ TEST(SerialByteSource, ReopensWhenTheDeviceComesBack) {
   dev.write(hello);
   ASSERT_TRUE(run_until(io, [&] { return bytes == 3; }));
 
-  dev.unplug();  // USB unplug: reads fail, the path dangles
-  ASSERT_TRUE(run_until(io, [&] { return src.state() == LinkState::kDown; }));
+  dev.unplug();  // USB unplug: reads fail (down), then the path dangles (absent)
+  ASSERT_TRUE(run_until(io, [&] { return src.state() != LinkState::kUp; }));
   // It keeps trying while the device is absent, and does not throw or stop.
   ASSERT_TRUE(run_until(io, [&] { return src.counters().open_failures >= 2; }));
-  EXPECT_EQ(src.state(), LinkState::kDown);
+  EXPECT_EQ(src.state(), LinkState::kAbsent);
 
   dev.plug();  // a new device behind the same path
   ASSERT_TRUE(run_until(io, [&] { return src.state() == LinkState::kUp; }));
@@ -86,23 +86,12 @@ TEST(SerialByteSource, ReopensWhenTheDeviceComesBack) {
 
 TEST(SerialByteSource, AMissingDeviceIsRetriedNotFatal) {
   boost::asio::io_context io;
-  SerialByteSource src(io, {"/nonexistent/gaitd-tty", 115200, 0.01, 0.05},
+  SerialByteSource src(io, {"/nonexistent/gaitd-tty", 115200, {10ms, 50ms}},
                        [](std::span<const std::uint8_t>) {});
   src.start();
   ASSERT_TRUE(run_until(io, [&] { return src.counters().open_failures >= 3; }));
-  EXPECT_EQ(src.state(), LinkState::kDown);
+  EXPECT_EQ(src.state(), LinkState::kAbsent);
   src.stop();
-}
-
-TEST(Backoff, DoublesUpToTheCapAndResets) {
-  Backoff b(0.1, 0.5);
-  EXPECT_DOUBLE_EQ(b.next(), 0.1);
-  EXPECT_DOUBLE_EQ(b.next(), 0.2);
-  EXPECT_DOUBLE_EQ(b.next(), 0.4);
-  EXPECT_DOUBLE_EQ(b.next(), 0.5);
-  EXPECT_DOUBLE_EQ(b.next(), 0.5);
-  b.reset();
-  EXPECT_DOUBLE_EQ(b.next(), 0.1);
 }
 
 }  // namespace

@@ -1,44 +1,39 @@
-// The state of a transport's link to its device, as reported to the daemon and its clients.
+// What every transport shares: the state of its link to the device, as reported to the
+// daemon and its clients, and the schedule of reopen attempts after a failure.
 #pragma once
 
-#include <algorithm>
+#include <chrono>
+#include <cstdint>
+#include <string>
 #include <string_view>
 
 namespace gaitd::drivers {
 
-enum class LinkState {
-  kOpening,  // not opened yet, or trying again
-  kUp,       // open and reading
-  kDown,     // closed after an error (device absent, interface down); retrying with backoff
+enum class LinkState : std::uint8_t {
+  kOpening,  // start() was called; the first open is being tried
+  kUp,       // open (socket bound and interface up, device open): data flows
+  kDown,     // closed after an error (interface down, read failed); retrying
+  kAbsent,   // no such device or interface (ENODEV, ENXIO, ENOENT), or no SocketCAN in
+             // this kernel (EAFNOSUPPORT); retrying
+};
+std::string_view to_string(LinkState s);
+
+// Reopen schedule: initial, 2·initial, 4·initial, ... capped at max.
+struct BackoffSettings {
+  std::chrono::milliseconds initial{100};
+  std::chrono::milliseconds max{5000};
+  std::string validate() const;  // empty when valid, else what is wrong
 };
 
-constexpr std::string_view to_string(LinkState s) {
-  switch (s) {
-    case LinkState::kOpening:
-      return "opening";
-    case LinkState::kUp:
-      return "up";
-    case LinkState::kDown:
-      return "down";
-  }
-  return "?";
-}
-
-// Exponential backoff between reopen attempts: initial, ×2 each failure, capped; reset once
-// the link is up.
 class Backoff {
  public:
-  Backoff(double initial_s = 0.1, double max_s = 5.0) : initial_s_(initial_s), max_s_(max_s) {}
-  double next() {
-    const double d = current_s_ > 0.0 ? current_s_ : initial_s_;
-    current_s_ = std::min(max_s_, d * 2.0);
-    return d;
-  }
-  void reset() { current_s_ = 0.0; }
+  explicit Backoff(BackoffSettings s = {}) : s_(s) {}
+  std::chrono::milliseconds next();  // initial, then doubling, capped at max
+  void reset() { next_ = {}; }
 
  private:
-  double initial_s_, max_s_;
-  double current_s_ = 0.0;
+  BackoffSettings s_;
+  std::chrono::milliseconds next_{0};
 };
 
 }  // namespace gaitd::drivers

@@ -1,8 +1,9 @@
 // Serial (UART) transport on boost::asio::serial_port: a byte source for the UART decoders
 // (proto/native-uart-v1.md, proto/xbus.md). 8N1, raw mode, no flow control, the baud rate
 // from configuration. When the device disappears (USB unplug, a closed pseudo-terminal) or a
-// read fails, it closes, reports kDown, and reopens the same path with exponential backoff
-// until the device is back; it never throws into the io_context and never exits.
+// read fails, it closes, reports kDown (kAbsent while the path does not exist), and reopens the
+// same path with exponential backoff until the device is back; it never throws into the io_context
+// and never exits.
 #pragma once
 
 #include <array>
@@ -20,10 +21,9 @@
 namespace gaitd::drivers {
 
 struct SerialSettings {
-  std::string device;             // e.g. /dev/ttyUSB0, or a pseudo-terminal's path
-  unsigned baud = 115200;         // bit/s
-  double reopen_initial_s = 0.1;  // first retry after a failure, s
-  double reopen_max_s = 5.0;      // longest wait between retries, s
+  std::string device;       // e.g. /dev/ttyUSB0, or a pseudo-terminal's path
+  unsigned baud = 115200;   // bit/s
+  BackoffSettings backoff;  // retries after a failure: 100 ms doubling to 5 s
 };
 
 struct SerialCounters {
@@ -55,7 +55,7 @@ class SerialByteSource {
  private:
   void try_open();
   void read_more();
-  void fail(const std::string& what);
+  void fail(const std::string& what, bool absent);
   void set_state(LinkState s, const std::string& detail);
 
   SerialSettings s_;
