@@ -11,7 +11,10 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(GAITD_WERROR "Treat compiler warnings as errors (CI)" OFF)
-option(GAITD_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(GAITD_SANITIZE "Build with sanitizers (GAITD_SANITIZERS, default ASan and UBSan)" OFF)
+set(GAITD_SANITIZERS "address,undefined" CACHE STRING
+    "With GAITD_SANITIZE: the -fsanitize= list (\"undefined\" for code that must run inside
+    User-Mode Linux, where ASan cannot map its shadow memory: the ci-vcan preset)")
 option(GAITD_BUILD_BENCH "Build the Google Benchmark benchmarks in bench/" ON)
 include(CTest)  # BUILD_TESTING, ON by default
 
@@ -25,10 +28,16 @@ target_compile_options(gaitd_warnings INTERFACE
   $<$<BOOL:${GAITD_WERROR}>:-Werror>)
 add_library(gaitd::warnings ALIAS gaitd_warnings)
 
+set(GAITD_ASAN OFF)
 if(GAITD_SANITIZE)
-  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+  add_compile_options(-fsanitize=${GAITD_SANITIZERS} -fno-omit-frame-pointer
                       -fno-sanitize-recover=undefined)
-  add_link_options(-fsanitize=address,undefined)
+  add_link_options(-fsanitize=${GAITD_SANITIZERS})
+  if(GAITD_SANITIZERS MATCHES "address")
+    set(GAITD_ASAN ON)
+  else()
+    add_compile_definitions(_GLIBCXX_ASSERTIONS)
+  endif()
 endif()
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

@@ -1,8 +1,13 @@
 #!/bin/sh
-# Builds gaitd with warnings as errors and AddressSanitizer + UBSan, and runs every test.
+# Builds gaitd with warnings as errors and AddressSanitizer + UBSan and runs every test; then
+# builds the SocketCAN tests again without ASan (which cannot run inside User-Mode Linux) and
+# runs them on virtual CAN (tests/vcan/run-vcan-test.sh: natively, or in a UML guest).
 # This is the README's test command (after scripts/setup.sh) and what CI runs.
 set -eu
 cd "$(dirname "$0")/.."
 cmake --preset ci
 cmake --build --preset ci
 ctest --preset ci
+cmake --preset ci-vcan
+cmake --build --preset ci-vcan
+ctest --preset ci-vcan
