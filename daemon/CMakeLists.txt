@@ -24,3 +24,9 @@ target_link_libraries(gaitd_offline_core
 add_executable(gaitd-offline src/gaitd_offline_main.cpp)
 target_link_libraries(gaitd-offline PRIVATE gaitd::offline_core gaitd::warnings)
 install(TARGETS gaitd-offline RUNTIME DESTINATION bin)
+
+# gaitd-sim: the simulated walk on CAN, a serial line / pseudo-terminal, or a candump log.
+add_executable(gaitd-sim src/gaitd_sim_main.cpp src/sim_emitter.cpp)
+target_link_libraries(gaitd-sim PRIVATE gaitd::offline_core gaitd::drivers CLI11::CLI11 util
+                                        gaitd::warnings)
+install(TARGETS gaitd-sim RUNTIME DESTINATION bin)

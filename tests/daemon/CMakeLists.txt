@@ -15,3 +15,22 @@ gaitd_add_test(test_gaitd_offline
 add_dependencies(test_gaitd_offline gaitd-offline)
 target_compile_definitions(test_gaitd_offline PRIVATE
   GAITD_OFFLINE_EXE="$<TARGET_FILE:gaitd-offline>")
+
+# gaitd-sim over a pseudo-terminal into the serial driver, the decoders and the estimator.
+gaitd_add_test(test_sim_uart
+  SOURCES test_sim_uart.cpp
+  LIBS gaitd::drivers gaitd::proto gaitd::estimator
+  LABELS daemon uart)
+add_dependencies(test_sim_uart gaitd-sim)
+target_compile_definitions(test_sim_uart PRIVATE GAITD_SIM_EXE="$<TARGET_FILE:gaitd-sim>")
+
+# gaitd-sim on vcan (two feet, real time) into the SocketCAN driver and the decoders, with
+# candump alongside: runs through tests/vcan/run-vcan-test.sh (tests/drivers/can.cmake).
+add_executable(test_sim_vcan test_sim_vcan.cpp)
+target_link_libraries(test_sim_vcan PRIVATE gaitd::drivers gaitd::proto gaitd::estimator
+                                            GTest::gtest GTest::gtest_main gaitd::warnings)
+target_compile_definitions(test_sim_vcan PRIVATE
+  GAITD_SIM_EXE="$<TARGET_FILE:gaitd-sim>" GAITD_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_dependencies(test_sim_vcan gaitd-sim)
+gaitd_add_vcan_test(vcan.sim_native test_sim_vcan)
+add_dependencies(vcan-tests test_sim_vcan)

@@ -1,0 +1,247 @@
+// End to end on a real SocketCAN interface (vcan0; inside User-Mode Linux on hosts without
+// CAN — tests/vcan/run-vcan-test.sh): gaitd-sim sends the simulated 30 s walk of two feet in
+// the native protocol in real time; the SocketCAN driver receives it, the native decoder
+// pairs the frames, and the estimator finds the same strides as the offline path on the
+// simulator's own record of the samples. candump records the bus at the same time, and its
+// log, decoded through the shipped DBC and mapping, gives the same samples again.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <boost/asio/io_context.hpp>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "gaitd/drivers/csv_sample_reader.hpp"
+#include "gaitd/drivers/socketcan.hpp"
+#include "gaitd/estimator/calibration.hpp"
+#include "gaitd/estimator/stride_estimator.hpp"
+#include "gaitd/proto/calibration_file.hpp"
+#include "gaitd/proto/can_signal_decoder.hpp"
+#include "gaitd/proto/candump_log.hpp"
+#include "gaitd/proto/native_can.hpp"
+
+extern char** environ;
+
+namespace gaitd {
+namespace {
+
+using namespace std::chrono_literals;
+namespace fs = std::filesystem;
+
+// A child process; stdout optionally to a file.
+class Child {
+ public:
+  Child(std::vector<std::string> args, const std::string& stdout_file = {}) {
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    if (!stdout_file.empty()) {
+      posix_spawn_file_actions_addopen(&fa, 1, stdout_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                       0644);
+    }
+    std::vector<char*> argv;
+    for (std::string& a : args)
+      argv.push_back(a.data());
+    argv.push_back(nullptr);
+    if (posix_spawnp(&pid_, argv[0], &fa, nullptr, argv.data(), environ) != 0)
+      pid_ = -1;
+    posix_spawn_file_actions_destroy(&fa);
+  }
+  ~Child() {
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      wait();
+    }
+  }
+  bool running() {
+    int status = 0;
+    if (pid_ <= 0)
+      return false;
+    if (waitpid(pid_, &status, WNOHANG) == pid_) {
+      pid_ = -1;
+      exit_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+      return false;
+    }
+    return true;
+  }
+  int wait() {
+    if (pid_ > 0) {
+      int status = 0;
+      waitpid(pid_, &status, 0);
+      pid_ = -1;
+      exit_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    }
+    return exit_;
+  }
+  void signal(int sig) {
+    if (pid_ > 0)
+      kill(pid_, sig);
+  }
+  bool ok() const { return pid_ > 0 || exit_ == 0; }
+
+ private:
+  pid_t pid_ = -1;
+  int exit_ = -1;
+};
+
+std::vector<est::StrideResult> strides_of(const std::vector<est::RawSample>& raw,
+                                          const est::CalibrationTable& table) {
+  est::EstimatorSettings es;
+  es.rate_hz = 200.0;
+  est::StrideEstimator estimator(es);
+  est::Calibrator cal(table);
+  std::vector<est::StrideResult> out;
+  for (const est::RawSample& r : raw) {
+    const auto o = estimator.feed(cal.apply(r));
+    out.insert(out.end(), o.strides.begin(), o.strides.end());
+  }
+  const auto o = estimator.finish();
+  out.insert(out.end(), o.strides.begin(), o.strides.end());
+  return out;
+}
+
+std::vector<est::RawSample> read_csv(const fs::path& p) {
+  std::ifstream in(p);
+  drivers::CsvSampleReader reader(in, p.string());
+  std::vector<est::RawSample> out;
+  est::RawSample r;
+  while (reader.next(r))
+    out.push_back(r);
+  return out;
+}
+
+// The interface the harness made (tests/vcan/run-vcan-test.sh).
+std::string vcan_interface() {
+  const char* e = std::getenv("GAITD_VCAN_IF0");
+  return e != nullptr && *e != '\0' ? e : "vcan0";
+}
+
+TEST(SimOverVcan, TwoFeetInRealTimeGiveTheOfflineStrides) {
+  const std::string iface = vcan_interface();
+  const fs::path dir = fs::temp_directory_path() / ("gaitd-sim-vcan-" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  const std::vector<std::string> names{"left_foot", "right_foot"};
+
+  boost::asio::io_context io;
+  drivers::SocketCanSettings cs;
+  cs.interface = iface;
+  for (std::uint8_t node : {0, 1}) {
+    for (auto kind : {proto::NativeFrameKind::kGyro, proto::NativeFrameKind::kAccel,
+                      proto::NativeFrameKind::kStatus}) {
+      cs.filters.push_back(drivers::CanIdFilter::exact(proto::native_can_id(node, kind)));
+    }
+  }
+  proto::NativeCanDecoderSettings ds;
+  ds.nodes = {0, 1};
+  proto::NativeCanDecoder decoder(ds);
+  std::map<std::uint8_t, std::vector<est::RawSample>> live;
+  std::vector<proto::NodeSample> decoded;
+  drivers::SocketCanReceiver rx(io, cs, [&](std::span<const proto::CanFrame> frames) {
+    for (const proto::CanFrame& f : frames) {
+      decoded.clear();
+      decoder.feed(f, decoded);
+      for (const proto::NodeSample& s : decoded)
+        live[s.node].push_back(s.sample);
+    }
+  });
+  rx.start();
+  ASSERT_EQ(rx.state(), drivers::LinkState::kUp)
+      << "no " << iface << ": run through tests/vcan/run-vcan-test.sh";
+
+  const fs::path candump_log = dir / "candump.log";
+  Child candump({"candump", "-L", iface}, candump_log.string());
+  std::this_thread::sleep_for(200ms);  // candump bound before the first frame
+  Child sim({GAITD_SIM_EXE, "--can", iface, "--sensor", "left_foot:0", "--sensor",
+             "right_foot:1:0.66", "--sensor-csv", (dir / "walk.csv").string(), "--calibration-out",
+             (dir / "cal.json").string(), "--candump", (dir / "sent.log").string()});
+  ASSERT_TRUE(sim.ok());
+  const auto end = std::chrono::steady_clock::now() + 60s;
+  while (sim.running() && std::chrono::steady_clock::now() < end) {
+    io.restart();
+    io.run_for(20ms);
+  }
+  io.restart();
+  io.run_for(200ms);  // the last frames
+  EXPECT_EQ(sim.wait(), 0);
+  std::this_thread::sleep_for(200ms);
+  candump.signal(SIGINT);
+  candump.wait();
+  rx.stop();
+
+  // Frames sent (the simulator's own log), received, dropped, rejected.
+  std::size_t sent = 0;
+  {
+    std::ifstream in(dir / "sent.log");
+    for (std::string line; std::getline(in, line);)
+      ++sent;
+  }
+  const auto& c = rx.counters();
+  std::cout << iface << ": frames sent " << sent << ", received " << c.frames << ", kernel drops "
+            << c.kernel_drops << ", rejected by the decoder " << decoder.unknown_ids() << '\n';
+  EXPECT_EQ(c.frames, sent);
+  EXPECT_EQ(c.kernel_drops, 0u);
+
+  for (std::uint8_t node : {0, 1}) {
+    const std::string& name = names[node];
+    const auto recorded = read_csv(dir / ("walk-" + name + ".csv"));
+    const auto table = proto::load_calibration_file(dir / ("cal-" + name + ".json"));
+    ASSERT_EQ(live[node].size(), recorded.size()) << name;
+    const auto nc = decoder.counters(node);
+    EXPECT_EQ(nc.missing_gyro + nc.missing_accel + nc.counter_gaps, 0u) << name;
+    const auto a = strides_of(live[node], table);
+    const auto b = strides_of(recorded, table);
+    ASSERT_GE(a.size(), 21u) << name;
+    ASSERT_EQ(a.size(), b.size()) << name;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      // Times come from the counter and the nominal rate anchored to receive times
+      // (proto/can/native-can-v1.md, SampleClock). Its offset follows the receive times with
+      // a 1/64 filter, so the receive jitter of a guest kernel moves single steps by a few
+      // microseconds, which moves a stride's length by up to a few millimetres — and by more
+      // in the first stride, while the clock settles from the first frame's (late) receive
+      // time. Seen in UML: up to 3.3 mm, and 16 mm in the first stride.
+      const double tol_m = i == 0 ? 25e-3 : 5e-3, tol_s = i == 0 ? 15e-3 : 3e-3;
+      EXPECT_NEAR(a[i].length_m, b[i].length_m, tol_m) << name << " stride " << i;
+      EXPECT_NEAR(a[i].duration_s, b[i].duration_s, tol_s) << name << " stride " << i;
+      EXPECT_EQ(a[i].valid(), b[i].valid());
+    }
+    std::cout << name << ": " << live[node].size() << " samples, " << a.size()
+              << " strides over vcan, " << b.size() << " offline\n";
+  }
+
+  // candump saw the same frames; decoded through the shipped DBC and mapping they give the
+  // same samples as the native decoder.
+  std::ifstream in(candump_log);
+  proto::CandumpReader reader(in, candump_log.string());
+  auto dbc_decoder = proto::CanSignalDecoder::load(fs::path(GAITD_SOURCE_DIR) / "proto" / "can" /
+                                                   "native-v1-node0.toml");
+  std::vector<est::RawSample> via_dbc;
+  proto::CandumpRecord rec;
+  std::size_t logged = 0;
+  while (reader.next(rec)) {
+    ++logged;
+    dbc_decoder.feed(rec.frame, via_dbc);
+  }
+  dbc_decoder.flush(via_dbc);
+  std::cout << "candump -L: " << logged << " frames logged, " << via_dbc.size()
+            << " node-0 samples decoded through proto/can/gaitd-native-v1.dbc\n";
+  EXPECT_EQ(logged, sent);
+  ASSERT_EQ(via_dbc.size(), live[0].size());
+  for (std::size_t k = 0; k < via_dbc.size(); ++k) {
+    ASSERT_EQ(via_dbc[k].gyro, live[0][k].gyro) << k;
+    ASSERT_EQ(via_dbc[k].accel, live[0][k].accel) << k;
+  }
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace gaitd
