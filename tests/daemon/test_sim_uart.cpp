@@ -22,58 +22,17 @@
 #include "gaitd/proto/calibration_file.hpp"
 #include "gaitd/proto/native_uart.hpp"
 #include "gaitd/proto/xbus.hpp"
-
-extern char** environ;
+#include "sim_support.hpp"
 
 namespace gaitd {
 namespace {
 
+using testing::Child;
+using testing::read_csv;
+using testing::strides_of;
+
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
-
-// A child process, waited for on destruction.
-class Child {
- public:
-  explicit Child(std::vector<std::string> args, const std::vector<std::string>& more = {}) {
-    args.insert(args.end(), more.begin(), more.end());
-    std::vector<char*> argv;
-    for (std::string& a : args)
-      argv.push_back(a.data());
-    argv.push_back(nullptr);
-    if (posix_spawn(&pid_, argv[0], nullptr, nullptr, argv.data(), environ) != 0)
-      pid_ = -1;
-  }
-  ~Child() {
-    if (pid_ > 0)
-      wait();
-  }
-  int wait() {
-    int status = 0;
-    waitpid(pid_, &status, 0);
-    pid_ = -1;
-    return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  }
-  bool ok() const { return pid_ > 0; }
-
- private:
-  pid_t pid_ = -1;
-};
-
-std::vector<est::StrideResult> strides_of(const std::vector<est::RawSample>& raw,
-                                          const est::CalibrationTable& table) {
-  est::EstimatorSettings es;
-  es.rate_hz = 200.0;
-  est::StrideEstimator estimator(es);
-  est::Calibrator cal(table);
-  std::vector<est::StrideResult> out;
-  for (const est::RawSample& r : raw) {
-    const auto o = estimator.feed(cal.apply(r));
-    out.insert(out.end(), o.strides.begin(), o.strides.end());
-  }
-  const auto o = estimator.finish();
-  out.insert(out.end(), o.strides.begin(), o.strides.end());
-  return out;
-}
 
 struct PtyRun {
   std::vector<est::RawSample> received;
@@ -88,10 +47,12 @@ PtyRun run_over_pty(const std::string& protocol, std::vector<std::string> faults
       fs::temp_directory_path() / ("gaitd-sim-uart-" + protocol + "-" + std::to_string(::getpid()));
   fs::create_directories(dir);
   const fs::path link = dir / "tty", csv = dir / "walk.csv", cal = dir / "cal.json";
-  Child sim({GAITD_SIM_EXE, "--pty", link.string(), "--serial-protocol", protocol, "--speed", "0",
-             "--sensor-csv", csv.string(), "--calibration-out", cal.string()},
-            faults);
-  EXPECT_TRUE(sim.ok());
+  std::vector<std::string> args{
+      GAITD_SIM_EXE, "--pty",        link.string(), "--serial-protocol", protocol,    "--speed",
+      "0",           "--sensor-csv", csv.string(),  "--calibration-out", cal.string()};
+  args.insert(args.end(), faults.begin(), faults.end());
+  Child sim(args);
+  EXPECT_TRUE(sim.started());
   for (int i = 0; i < 500 && !fs::is_symlink(link); ++i)
     std::this_thread::sleep_for(10ms);
 
@@ -122,11 +83,7 @@ PtyRun run_over_pty(const std::string& protocol, std::vector<std::string> faults
             << ", decode errors " << c.decode_errors << ", counter gaps " << c.counter_gaps << '\n';
   EXPECT_EQ(c.samples, run.received.size());
 
-  std::ifstream in(csv);
-  drivers::CsvSampleReader reader(in, csv.string());
-  est::RawSample r;
-  while (reader.next(r))
-    run.recorded.push_back(r);
+  run.recorded = read_csv(csv);
   run.counts_table = proto::load_calibration_file(cal);
   fs::remove_all(dir);
   return run;

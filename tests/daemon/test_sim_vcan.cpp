@@ -30,95 +30,17 @@
 #include "gaitd/proto/can_signal_decoder.hpp"
 #include "gaitd/proto/candump_log.hpp"
 #include "gaitd/proto/native_can.hpp"
-
-extern char** environ;
+#include "sim_support.hpp"
 
 namespace gaitd {
 namespace {
 
+using testing::Child;
+using testing::read_csv;
+using testing::strides_of;
+
 using namespace std::chrono_literals;
 namespace fs = std::filesystem;
-
-// A child process; stdout optionally to a file.
-class Child {
- public:
-  Child(std::vector<std::string> args, const std::string& stdout_file = {}) {
-    posix_spawn_file_actions_t fa;
-    posix_spawn_file_actions_init(&fa);
-    if (!stdout_file.empty()) {
-      posix_spawn_file_actions_addopen(&fa, 1, stdout_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
-                                       0644);
-    }
-    std::vector<char*> argv;
-    for (std::string& a : args)
-      argv.push_back(a.data());
-    argv.push_back(nullptr);
-    if (posix_spawnp(&pid_, argv[0], &fa, nullptr, argv.data(), environ) != 0)
-      pid_ = -1;
-    posix_spawn_file_actions_destroy(&fa);
-  }
-  ~Child() {
-    if (pid_ > 0) {
-      kill(pid_, SIGKILL);
-      wait();
-    }
-  }
-  bool running() {
-    int status = 0;
-    if (pid_ <= 0)
-      return false;
-    if (waitpid(pid_, &status, WNOHANG) == pid_) {
-      pid_ = -1;
-      exit_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-      return false;
-    }
-    return true;
-  }
-  int wait() {
-    if (pid_ > 0) {
-      int status = 0;
-      waitpid(pid_, &status, 0);
-      pid_ = -1;
-      exit_ = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    }
-    return exit_;
-  }
-  void signal(int sig) {
-    if (pid_ > 0)
-      kill(pid_, sig);
-  }
-  bool ok() const { return pid_ > 0 || exit_ == 0; }
-
- private:
-  pid_t pid_ = -1;
-  int exit_ = -1;
-};
-
-std::vector<est::StrideResult> strides_of(const std::vector<est::RawSample>& raw,
-                                          const est::CalibrationTable& table) {
-  est::EstimatorSettings es;
-  es.rate_hz = 200.0;
-  est::StrideEstimator estimator(es);
-  est::Calibrator cal(table);
-  std::vector<est::StrideResult> out;
-  for (const est::RawSample& r : raw) {
-    const auto o = estimator.feed(cal.apply(r));
-    out.insert(out.end(), o.strides.begin(), o.strides.end());
-  }
-  const auto o = estimator.finish();
-  out.insert(out.end(), o.strides.begin(), o.strides.end());
-  return out;
-}
-
-std::vector<est::RawSample> read_csv(const fs::path& p) {
-  std::ifstream in(p);
-  drivers::CsvSampleReader reader(in, p.string());
-  std::vector<est::RawSample> out;
-  est::RawSample r;
-  while (reader.next(r))
-    out.push_back(r);
-  return out;
-}
 
 // The interface the harness made (tests/vcan/run-vcan-test.sh).
 std::string vcan_interface() {
@@ -164,7 +86,7 @@ TEST(SimOverVcan, TwoFeetInRealTimeGiveTheOfflineStrides) {
   Child sim({GAITD_SIM_EXE, "--can", iface, "--sensor", "left_foot:0", "--sensor",
              "right_foot:1:0.66", "--sensor-csv", (dir / "walk.csv").string(), "--calibration-out",
              (dir / "cal.json").string(), "--candump", (dir / "sent.log").string()});
-  ASSERT_TRUE(sim.ok());
+  ASSERT_TRUE(sim.started());
   const auto end = std::chrono::steady_clock::now() + 60s;
   while (sim.running() && std::chrono::steady_clock::now() < end) {
     io.restart();
