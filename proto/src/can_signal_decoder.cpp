@@ -692,6 +692,64 @@ void CanSignalDecoder::on_frame(const Slot& slot, const CanFrame& f,
 }
 
 // Temperature and time values of a message, kept for the next sample.
+std::size_t CanSignalDecoder::encode(const est::RawSample& sample,
+                                     std::vector<CanFrame>& out) const {
+  const std::size_t before = out.size();
+  // A sensor saturates at the range its format can carry ([min|max] of the DBC), not at the
+  // raw bits' (whose top values may mean "not available").
+  const auto physical = [](const DbcSignal& sig, double v) {
+    return sig.has_range() && std::isfinite(v) ? std::clamp(v, sig.minimum, sig.maximum) : v;
+  };
+  const auto encode_slot = [&](const Slot& slot) {
+    CanFrame f;
+    f.id = slot.message.id;
+    f.extended = slot.message.extended;
+    f.len = static_cast<std::uint8_t>(slot.message.dlc);
+    f.fd = slot.message.dlc > 8;
+    f.t_s = sample.t_s;
+    const std::span<std::uint8_t> data(f.data.data(), f.len);
+    for (const Use& u : slot.uses) {
+      const DbcSignal& sig = slot.message.signals[u.signal];
+      std::uint64_t bits = 0;
+      switch (u.role) {
+        case Role::kGyro:
+          bits =
+              sig.encode(physical(sig, sample.gyro[static_cast<Eigen::Index>(u.axis)] / u.scale));
+          break;
+        case Role::kAccel:
+          bits =
+              sig.encode(physical(sig, sample.accel[static_cast<Eigen::Index>(u.axis)] / u.scale));
+          break;
+        case Role::kTemperature:
+          bits = sig.encode(sample.has_temp ? sample.temp_c : std::nan(""));
+          break;
+        case Role::kCounter:
+          bits = sig.length >= 64 ? sample.counter
+                                  : (sample.counter & ((std::uint64_t{1} << sig.length) - 1));
+          break;
+        case Role::kTime:
+          bits = sig.encode(sample.t_s / u.scale);
+          break;
+      }
+      sig.insert(data, bits);
+    }
+    out.push_back(f);
+  };
+  for (const Slot& slot : slots_) {
+    if (slot.header)
+      encode_slot(slot);
+  }
+  for (const Slot& slot : slots_) {
+    if (!slot.header && slot.required)
+      encode_slot(slot);
+  }
+  for (const Slot& slot : slots_) {
+    if (!slot.header && !slot.required)
+      encode_slot(slot);
+  }
+  return out.size() - before;
+}
+
 void CanSignalDecoder::latch(const Slot& slot, const CanFrame& f) {
   const std::span<const std::uint8_t> data = payload_of(f);
   for (const Use& u : slot.uses) {

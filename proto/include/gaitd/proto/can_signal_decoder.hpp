@@ -134,6 +134,12 @@ class CanSignalDecoder {
   // Emits the sample being assembled, if any (end of a recording); returns how many.
   std::size_t flush(std::vector<est::RawSample>& out);
 
+  // The inverse, for simulators and tests: the frames of this mapping that decode into
+  // `sample` (gyro and accel in SI, or counts where the mapping says so; temp_c when
+  // has_temp; counter; t_s for the time signal), header messages first, then the sample's
+  // data messages, then the others (temperature). Appends to out; returns how many.
+  std::size_t encode(const est::RawSample& sample, std::vector<CanFrame>& out) const;
+
   const CanSignalDecoderCounters& counters() const { return counters_; }
   // Gyro and accel come out in rad/s and m/s² (false: at least one of them is in counts).
   bool physical_units() const { return physical_; }
