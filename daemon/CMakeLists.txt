@@ -29,4 +29,6 @@ install(TARGETS gaitd-offline RUNTIME DESTINATION bin)
 add_executable(gaitd-sim src/gaitd_sim_main.cpp src/sim_emitter.cpp)
 target_link_libraries(gaitd-sim PRIVATE gaitd::offline_core gaitd::drivers CLI11::CLI11 util
                                         gaitd::warnings)
+target_compile_definitions(gaitd-sim PRIVATE
+  GAITD_CAN_MAPPING_DIR="${PROJECT_SOURCE_DIR}/proto/can")
 install(TARGETS gaitd-sim RUNTIME DESTINATION bin)

@@ -68,9 +68,13 @@ int main(int argc, char** argv) {
   auto* out = app.add_option_group("Outputs");
   out->add_option("--can", o.can_interface, "Send on this CAN interface (vcan0, can0)");
   out->add_option("--can-protocol", o.can_protocol,
-                  "native = gyro + accel + status frames; native-fd = one CAN FD frame per sample")
-      ->check(CLI::IsMember({"native", "native-fd"}))
+                  "native = gyro + accel + status frames; native-fd = one CAN FD frame per "
+                  "sample; xsens = Xsens MTi-600 CAN; j1939 = SAE J1939 ARI + ACCS (one unit)")
+      ->check(CLI::IsMember({"native", "native-fd", "xsens", "j1939"}))
       ->capture_default_str();
+  out->add_option("--can-mapping", o.can_mapping,
+                  "xsens / j1939: the DBC mapping (default: the shipped " GAITD_CAN_MAPPING_DIR
+                  "/xsens-mti600.toml or j1939-ari-accs.toml)");
   out->add_option("--pty", o.pty_link,
                   "Create a pseudo-terminal and link its device here (the first unit on it)");
   out->add_option("--serial", o.serial_device, "Write to this serial device (the first unit)");
@@ -119,6 +123,11 @@ int main(int argc, char** argv) {
     }
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? 0 : 2;
+  }
+  if (o.can_mapping.empty() && o.can_protocol == "xsens") {
+    o.can_mapping = GAITD_CAN_MAPPING_DIR "/xsens-mti600.toml";
+  } else if (o.can_mapping.empty() && o.can_protocol == "j1939") {
+    o.can_mapping = GAITD_CAN_MAPPING_DIR "/j1939-ari-accs.toml";
   }
   o.quality = quality == "fair"   ? gaitd::est::sim::ImuQuality::kFair
               : quality == "high" ? gaitd::est::sim::ImuQuality::kHigh

@@ -124,6 +124,15 @@ SimEmitter::SimEmitter(boost::asio::io_context& io, const SimOptions& o)
     can_encoders_.emplace_back(es);
   }
   n_samples_ = units_.front()->size();
+  if (o_.can_protocol == "xsens" || o_.can_protocol == "j1939") {
+    if (o_.can_mapping.empty())
+      throw std::invalid_argument("--can-protocol " + o_.can_protocol + " needs --can-mapping");
+    if (units_.size() > 1) {
+      throw std::invalid_argument("--can-protocol " + o_.can_protocol +
+                                  ": one unit per bus (the shipped mappings have fixed ids)");
+    }
+    mapped_.emplace(proto::CanSignalDecoder::load(o_.can_mapping));
+  }
   write_side_files();
 
   if (!o_.can_interface.empty()) {
@@ -202,9 +211,17 @@ void SimEmitter::fault_corrupt(std::uint8_t* data, std::size_t n) {
   ++stats_.corrupted;
 }
 
-void SimEmitter::emit_can(std::size_t unit, const est::RawSample& counts) {
+void SimEmitter::emit_can(std::size_t unit, std::size_t k, const est::RawSample& counts) {
   frames_.clear();
-  can_encoders_[unit].encode(counts, frames_);
+  if (mapped_) {
+    // An internally calibrated unit (Xsens, J1939): SI values through the DBC.
+    est::RawSample phys = units_[unit]->physical(k);
+    phys.counter = counts.counter;
+    phys.t_s = counts.t_s;
+    mapped_->encode(phys, frames_);
+  } else {
+    can_encoders_[unit].encode(counts, frames_);
+  }
   for (proto::CanFrame& f : frames_) {
     ++stats_.frames;
     if (fault_drop()) {
@@ -294,7 +311,7 @@ void SimEmitter::tick(std::size_t k) {
       c.t_s = static_cast<double>(k - k_restart) / o_.rate_hz;
     }
     if (can_ || candump_.is_open())
-      emit_can(u, c);
+      emit_can(u, k, c);
     if ((pty_ || serial_) && u == 0)
       emit_serial(u, k, c);  // a UART carries one unit
   }

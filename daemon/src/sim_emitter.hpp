@@ -10,12 +10,14 @@
 #include <cstdint>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
 
 #include "gaitd/drivers/sim_unit.hpp"
 #include "gaitd/drivers/socketcan.hpp"
+#include "gaitd/proto/can_signal_decoder.hpp"
 #include "gaitd/proto/native_can.hpp"
 
 namespace gaitd::sim_tool {
@@ -50,7 +52,8 @@ struct SimOptions {
   double speed = 1.0;  // 1 = real time; 0 = as fast as the outputs take it
 
   std::string can_interface;            // "" = no CAN output
-  std::string can_protocol = "native";  // native | native-fd
+  std::string can_protocol = "native";  // native | native-fd | xsens | j1939
+  std::string can_mapping;              // xsens / j1939: the mapping file (proto/can/*.toml)
   std::string pty_link;                 // create a pseudo-terminal, link its slave here
   std::string serial_device;            // or write to this serial device
   unsigned baud = 115200;
@@ -109,7 +112,7 @@ class SimEmitter {
  private:
   void write_side_files() const;
   void tick(std::size_t k);
-  void emit_can(std::size_t unit, const est::RawSample& counts);
+  void emit_can(std::size_t unit, std::size_t k, const est::RawSample& counts);
   void emit_serial(std::size_t unit, std::size_t k, const est::RawSample& counts);
   void write_serial(std::vector<std::uint8_t> bytes);
   bool fault_drop();
@@ -120,6 +123,7 @@ class SimEmitter {
   SimOptions o_;
   std::vector<std::unique_ptr<drivers::SimUnit>> units_;
   std::vector<proto::NativeCanEncoder> can_encoders_;
+  std::optional<proto::CanSignalDecoder> mapped_;  // xsens / j1939: encodes through the DBC
   std::unique_ptr<drivers::SocketCanSender> can_;
   std::unique_ptr<Pty> pty_;
   std::unique_ptr<boost::asio::serial_port> serial_;

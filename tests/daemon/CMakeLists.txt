@@ -34,3 +34,11 @@ target_compile_definitions(test_sim_vcan PRIVATE
 add_dependencies(test_sim_vcan gaitd-sim)
 gaitd_add_vcan_test(vcan.sim_native test_sim_vcan)
 add_dependencies(vcan-tests test_sim_vcan)
+
+# gaitd-sim through the shipped Xsens and J1939 DBC mappings into a candump log and back.
+gaitd_add_test(test_sim_can_mappings
+  SOURCES test_sim_can_mappings.cpp
+  LIBS gaitd::drivers gaitd::proto gaitd::estimator
+  LABELS daemon can)
+add_dependencies(test_sim_can_mappings gaitd-sim)
+target_compile_definitions(test_sim_can_mappings PRIVATE GAITD_SIM_EXE="$<TARGET_FILE:gaitd-sim>")
