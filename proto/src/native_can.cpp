@@ -210,14 +210,23 @@ double SampleClock::time(std::int64_t k, double t_rx_s, double period_s) {
     anchored_ = true;
     period_ = period_s;
     offset_ = t_rx_s - kt;
+    settling_ = s_.settle_samples;
     return t_rx_s;
   }
   const double candidate = t_rx_s - kt;
   const double error = candidate - offset_;
   if (!(std::fabs(error) <= s_.resync_s)) {
     offset_ = candidate;
+    settling_ = s_.settle_samples;
     ++resyncs_;
     return t_rx_s;
+  }
+  if (settling_ > 0) {
+    // The first frames after anchoring: frames are delayed on their way, never early, so the
+    // earliest receive time is the best anchor (the very first frame may have been late).
+    --settling_;
+    offset_ = std::min(offset_, candidate);
+    return offset_ + kt;
   }
   const double limit = s_.max_step * period_s;
   offset_ += std::clamp(s_.smoothing * error, -limit, limit);

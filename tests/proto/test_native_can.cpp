@@ -490,7 +490,7 @@ TEST(NativeCan, SampleClockRemovesJitterAndStaysMonotonic) {
   std::vector<CanFrame> frames;
   std::vector<NodeSample> out;
   const double true_period = 1.0 / 202.0;  // the sensor runs 1 % fast
-  for (std::uint32_t k = 0; k < 4000; ++k) {
+  for (std::uint32_t k = 0; k < 20000; ++k) {
     est::RawSample s;
     s.t_s = 100.0 + k * true_period;
     s.counter = k;
@@ -502,27 +502,27 @@ TEST(NativeCan, SampleClockRemovesJitterAndStaysMonotonic) {
       dec.feed(f, out);
     }
   }
-  ASSERT_EQ(out.size(), 4000u);
+  ASSERT_EQ(out.size(), 20000u);
   double worst_step = 0.0;
   for (std::size_t k = 1; k < out.size(); ++k) {
     const double dt = out[k].sample.t_s - out[k - 1].sample.t_s;
     ASSERT_GT(dt, 0.0) << k;
-    if (k > 500)
+    if (k > 8000)  // the 1 % rate error is followed after a few time constants (2048)
       worst_step = std::max(worst_step, std::fabs(dt - true_period));
   }
-  EXPECT_LT(worst_step, 0.1 * true_period);  // raw receive times jitter by 60 % of a period
+  EXPECT_LT(worst_step, 0.002 * true_period);  // raw receive times jitter by 60 % of a period
   // Once settled, the time stays a steady latency after the true send time: 1 ms bus
   // latency, 1.5 ms mean jitter, and the filter's lag behind a 1 % rate error
-  // (0.01 · T / smoothing = 3.2 ms).
+  // (0.01 · T / smoothing = 101 ms).
   double lo = 1.0;
   double hi = -1.0;
-  for (std::size_t k = 1000; k < out.size(); ++k) {
+  for (std::size_t k = 15000; k < out.size(); ++k) {
     const double lag = out[k].sample.t_s - (100.0 + k * true_period);
     lo = std::min(lo, lag);
     hi = std::max(hi, lag);
   }
-  EXPECT_GT(lo, 0.004);
-  EXPECT_LT(hi, 0.0075);
+  EXPECT_GT(lo, 0.09);
+  EXPECT_LT(hi, 0.11);
   EXPECT_LT(hi - lo, 0.002);  // raw receive times spread over 3 ms
   EXPECT_EQ(dec.counters(0).time_resyncs, 0u);
 }

@@ -116,7 +116,8 @@ class NativeCanEncoder {
 // ── Sample clock ───────────────────────────────────────────────────────────────────────
 
 struct SampleClockSettings {
-  double smoothing = 1.0 / 64.0;  // weight of one sample's receive time in the offset (0, 1]
+  double smoothing = 1.0 / 2048.0;  // weight of one sample's receive time in the offset (0, 1]
+  unsigned settle_samples = 200;    // after anchoring: follow the earliest receive time
   double max_step = 0.5;          // largest offset change per sample, in sample periods (0, 1)
   double resync_s = 0.25;         // re-anchor when a receive time is this far off, s
 
@@ -124,12 +125,15 @@ struct SampleClockSettings {
 };
 
 // Sample times from an unwrapped sample index k and the nominal period, anchored to the
-// frames' receive times:  t_k = offset + k·T,  where the offset follows t_rx − k·T with an
-// exponential filter whose per-sample change is limited to ±max_step·T. Times therefore
-// increase by (Δk ± max_step)·T from one sample to the next (monotonic, jitter-free), follow
-// a sensor clock that differs from the nominal rate, and re-anchor (offset = t_rx − k·T,
-// counted) when the receive time disagrees by more than resync_s — after a bus outage or a
-// sensor restart; only then can a time go backwards.
+// frames' receive times:  t_k = offset + k·T.  For settle_samples after anchoring the offset
+// takes the earliest t_rx − k·T seen (frames are delayed, never early, and the first one
+// may have been late); then it follows t_rx − k·T with an exponential filter of weight
+// `smoothing`, its per-sample change limited to ±max_step·T. The estimator integrates over
+// these steps, so the filter is slow: receive jitter J moves a step by about J·smoothing
+// (10 ms of jitter: 5 µs, 0.1 % of a 200 Hz period), and a sensor clock off its nominal rate
+// by r is followed with a lag of r·T/smoothing (1 %: 0.1 s). A receive time that disagrees
+// by more than resync_s — after a bus outage or a sensor restart — re-anchors (offset =
+// t_rx − k·T, counted); only then can a time go backwards.
 class SampleClock {
  public:
   explicit SampleClock(SampleClockSettings settings = {});  // std::invalid_argument
@@ -146,6 +150,7 @@ class SampleClock {
   bool anchored_ = false;
   double offset_ = 0.0;
   double period_ = 0.0;
+  unsigned settling_ = 0;
   std::uint64_t resyncs_ = 0;
 };
 
