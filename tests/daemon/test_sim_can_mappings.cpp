@@ -9,6 +9,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "gaitd/drivers/can_source.hpp"
 #include "gaitd/proto/calibration_file.hpp"
 #include "gaitd/proto/can_signal_decoder.hpp"
 #include "gaitd/proto/candump_log.hpp"
@@ -99,6 +100,45 @@ TEST_P(SimCanMapping, CandumpLogDecodesIntoTheWalksStrides) {
 INSTANTIATE_TEST_SUITE_P(Protocols, SimCanMapping,
                          ::testing::Values(Case{"xsens", "1.32", false},
                                            Case{"j1939", "1.32", true}));
+
+// Two feet on one bus, replayed from a candump log through the CAN sample source: each
+// sensor's channel gets exactly the samples the simulator recorded for it.
+TEST(CandumpReplaySource, TwoNativeNodesGiveEachSensorItsSamples) {
+  const fs::path dir = fs::temp_directory_path() / ("gaitd-sim-replay-" + std::to_string(getpid()));
+  fs::create_directories(dir);
+  testing::Child sim({GAITD_SIM_EXE, "--speed", "0", "--duration", "10", "--sensor", "left_foot:3",
+                      "--sensor", "right_foot:9:0.66", "--candump", (dir / "walk.log").string(),
+                      "--sensor-csv", (dir / "walk.csv").string()});
+  ASSERT_EQ(sim.wait(), 0);
+  boost::asio::io_context io;
+  std::vector<std::vector<est::RawSample>> got(2);
+  bool done = false;
+  auto source = drivers::make_candump_replay_source(
+      io, (dir / "walk.log").string(), {0.0}, {{"left_foot", 3, {}}, {"right_foot", 9, {}}},
+      [&](std::size_t channel, const est::RawSample& s) { got.at(channel).push_back(s); },
+      [&](std::exception_ptr e) {
+        EXPECT_FALSE(e);
+        done = true;
+      });
+  source->start();
+  io.run();
+  EXPECT_TRUE(done);
+  const char* names[] = {"left_foot", "right_foot"};
+  for (std::size_t ch = 0; ch < 2; ++ch) {
+    const auto recorded = testing::read_csv(dir / ("walk-" + std::string(names[ch]) + ".csv"));
+    ASSERT_EQ(got[ch].size(), recorded.size()) << names[ch];
+    for (std::size_t k = 0; k < recorded.size(); ++k) {
+      ASSERT_EQ(got[ch][k].gyro, recorded[k].gyro) << names[ch] << " " << k;
+      ASSERT_EQ(got[ch][k].accel, recorded[k].accel) << names[ch] << " " << k;
+      ASSERT_EQ(got[ch][k].counter, recorded[k].counter) << names[ch] << " " << k;
+    }
+  }
+  const drivers::SourceCounters c = source->counters();
+  EXPECT_EQ(c.samples, got[0].size() + got[1].size());
+  EXPECT_EQ(c.decode_errors + c.counter_gaps, 0u);
+  std::cout << source->describe() << ": " << c.frames << " frames, " << c.samples << " samples\n";
+  fs::remove_all(dir);
+}
 
 }  // namespace
 }  // namespace gaitd

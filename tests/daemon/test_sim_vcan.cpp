@@ -22,6 +22,7 @@
 #include <thread>
 #include <vector>
 
+#include "gaitd/drivers/can_source.hpp"
 #include "gaitd/drivers/csv_sample_reader.hpp"
 #include "gaitd/drivers/socketcan.hpp"
 #include "gaitd/estimator/calibration.hpp"
@@ -63,21 +64,12 @@ TEST(SimOverVcan, TwoFeetInRealTimeGiveTheOfflineStrides) {
       cs.filters.push_back(drivers::CanIdFilter::exact(proto::native_can_id(node, kind)));
     }
   }
-  proto::NativeCanDecoderSettings ds;
-  ds.nodes = {0, 1};
-  proto::NativeCanDecoder decoder(ds);
-  std::map<std::uint8_t, std::vector<est::RawSample>> live;
-  std::vector<proto::NodeSample> decoded;
-  drivers::SocketCanReceiver rx(io, cs, [&](std::span<const proto::CanFrame> frames) {
-    for (const proto::CanFrame& f : frames) {
-      decoded.clear();
-      decoder.feed(f, decoded);
-      for (const proto::NodeSample& s : decoded)
-        live[s.node].push_back(s.sample);
-    }
-  });
-  rx.start();
-  ASSERT_EQ(rx.state(), drivers::LinkState::kUp)
+  std::map<std::size_t, std::vector<est::RawSample>> live;  // by channel = node here
+  auto source = drivers::make_socketcan_source(
+      io, cs, {{names[0], 0, {}}, {names[1], 1, {}}},
+      [&](std::size_t channel, const est::RawSample& s) { live[channel].push_back(s); });
+  source->start();
+  ASSERT_EQ(source->state(), drivers::LinkState::kUp)
       << "no " << iface << ": run through tests/vcan/run-vcan-test.sh";
 
   const fs::path candump_log = dir / "candump.log";
@@ -98,7 +90,7 @@ TEST(SimOverVcan, TwoFeetInRealTimeGiveTheOfflineStrides) {
   std::this_thread::sleep_for(200ms);
   candump.signal(SIGINT);
   candump.wait();
-  rx.stop();
+  source->stop();
 
   // Frames sent (the simulator's own log), received, dropped, rejected.
   std::size_t sent = 0;
@@ -107,35 +99,43 @@ TEST(SimOverVcan, TwoFeetInRealTimeGiveTheOfflineStrides) {
     for (std::string line; std::getline(in, line);)
       ++sent;
   }
-  const auto& c = rx.counters();
-  std::cout << iface << ": frames sent " << sent << ", received " << c.frames << ", kernel drops "
-            << c.kernel_drops << ", rejected by the decoder " << decoder.unknown_ids() << '\n';
+  const drivers::SourceCounters c = source->counters();
+  std::cout << source->describe() << ": frames sent " << sent << ", received " << c.frames
+            << ", kernel drops " << c.drops << ", rejected or incomplete " << c.decode_errors
+            << ", counter gaps " << c.counter_gaps << '\n';
   EXPECT_EQ(c.frames, sent);
-  EXPECT_EQ(c.kernel_drops, 0u);
+  EXPECT_EQ(c.drops, 0u);
+  EXPECT_EQ(c.decode_errors + c.counter_gaps, 0u);
 
   for (std::uint8_t node : {0, 1}) {
     const std::string& name = names[node];
     const auto recorded = read_csv(dir / ("walk-" + name + ".csv"));
     const auto table = proto::load_calibration_file(dir / ("cal-" + name + ".json"));
     ASSERT_EQ(live[node].size(), recorded.size()) << name;
-    const auto nc = decoder.counters(node);
-    EXPECT_EQ(nc.missing_gyro + nc.missing_accel + nc.counter_gaps, 0u) << name;
     const auto a = strides_of(live[node], table);
     const auto b = strides_of(recorded, table);
     ASSERT_GE(a.size(), 21u) << name;
     ASSERT_EQ(a.size(), b.size()) << name;
-    for (std::size_t i = 0; i < a.size(); ++i) {
-      // Times come from the counter and the nominal rate anchored to receive times
-      // (proto/can/native-can-v1.md, SampleClock). Its offset follows the receive times with
-      // a 1/64 filter, so the receive jitter of a guest kernel moves single steps by a few
-      // microseconds, which moves a stride's length by up to a few millimetres — and by more
-      // in the first stride, while the clock settles from the first frame's (late) receive
-      // time. Seen in UML: up to 3.3 mm, and 16 mm in the first stride.
-      const double tol_m = i == 0 ? 25e-3 : 5e-3, tol_s = i == 0 ? 15e-3 : 3e-3;
-      EXPECT_NEAR(a[i].length_m, b[i].length_m, tol_m) << name << " stride " << i;
-      EXPECT_NEAR(a[i].duration_s, b[i].duration_s, tol_s) << name << " stride " << i;
-      EXPECT_EQ(a[i].valid(), b[i].valid());
+    // The samples themselves arrive exactly as the simulator recorded them.
+    for (std::size_t k = 0; k < recorded.size(); ++k) {
+      ASSERT_EQ(live[node][k].gyro, recorded[k].gyro) << name << " sample " << k;
+      ASSERT_EQ(live[node][k].accel, recorded[k].accel) << name << " sample " << k;
+      ASSERT_EQ(live[node][k].counter, recorded[k].counter) << name << " sample " << k;
     }
+    // Their times do not: the native CAN protocol carries no time stamp, and the sample
+    // clock (proto/can/native-can-v1.md, SampleClock) anchors counter × period to receive
+    // times with a slow filter; the receive jitter of the guest kernel still moves single
+    // steps by microseconds, and the integrated lengths by a millimetre or two (up to
+    // 2.4 mm seen here while another build loaded both cores).
+    double worst = 0.0;
+    for (std::size_t i = 0; i < a.size(); ++i) {
+      EXPECT_NEAR(a[i].length_m, b[i].length_m, 0.005) << name << " stride " << i;
+      EXPECT_NEAR(a[i].duration_s, b[i].duration_s, 0.005) << name << " stride " << i;
+      EXPECT_EQ(a[i].valid(), b[i].valid());
+      worst = std::max(worst, std::abs(a[i].length_m - b[i].length_m));
+    }
+    std::cout << name << ": largest stride-length difference to the offline path " << worst * 1e3
+              << " mm\n";
     std::cout << name << ": " << live[node].size() << " samples, " << a.size()
               << " strides over vcan, " << b.size() << " offline\n";
   }

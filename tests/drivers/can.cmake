@@ -26,7 +26,8 @@ function(gaitd_add_vcan_test name target)
   add_test(NAME ${name}
            COMMAND ${PROJECT_SOURCE_DIR}/tests/vcan/run-vcan-test.sh $<TARGET_FILE:${target}>
                    --gtest_color=no)
-  set_tests_properties(${name} PROPERTIES LABELS vcan TIMEOUT 200 ENVIRONMENT
+  # One guest at a time: guests that share two cores slow each other's clocks and timers.
+  set_tests_properties(${name} PROPERTIES LABELS vcan TIMEOUT 200 RUN_SERIAL ON ENVIRONMENT
     "GAITD_VCAN_WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/vcan-runs;GAITD_VCAN_TIMEOUT=150")
 endfunction()
 

@@ -1,0 +1,204 @@
+#include "gaitd/drivers/can_source.hpp"
+
+#include <optional>
+#include <stdexcept>
+
+#include "gaitd/proto/can_signal_decoder.hpp"
+#include "gaitd/proto/native_can.hpp"
+
+namespace gaitd::drivers {
+namespace {
+
+// The decoders of one bus: one native decoder for every native node, one signal decoder per
+// mapped sensor; every frame goes to each of them (each counts what is not its own).
+class CanDemux {
+ public:
+  CanDemux(const std::vector<CanSensorSpec>& sensors, SampleSource::SampleHandler on_sample)
+      : on_sample_(std::move(on_sample)) {
+    proto::NativeCanDecoderSettings ns;
+    ns.nodes.clear();
+    for (std::size_t i = 0; i < sensors.size(); ++i) {
+      const CanSensorSpec& s = sensors[i];
+      if (!s.mapping.empty()) {
+        mapped_.push_back({i, proto::CanSignalDecoder::load(s.mapping)});
+        continue;
+      }
+      if (s.node < 0 || s.node >= static_cast<int>(proto::kNativeCanNodes)) {
+        throw std::invalid_argument(s.name + ": native node id " + std::to_string(s.node) +
+                                    " out of range 0..15");
+      }
+      ns.nodes.push_back(static_cast<std::uint8_t>(s.node));
+      channel_of_node_[static_cast<std::size_t>(s.node)] = i;
+    }
+    if (!ns.nodes.empty())
+      native_.emplace(ns);  // throws for a node given twice
+  }
+
+  void feed(const proto::CanFrame& f) {
+    ++frames_;
+    if (native_) {
+      node_out_.clear();
+      native_->feed(f, node_out_);
+      for (const proto::NodeSample& s : node_out_)
+        emit(channel_of_node_[s.node], s.sample);
+    }
+    for (Mapped& m : mapped_) {
+      raw_out_.clear();
+      m.decoder.feed(f, raw_out_);
+      for (const est::RawSample& s : raw_out_)
+        emit(m.channel, s);
+    }
+  }
+
+  void flush() {
+    if (native_) {
+      node_out_.clear();
+      native_->flush(node_out_);
+      for (const proto::NodeSample& s : node_out_)
+        emit(channel_of_node_[s.node], s.sample);
+    }
+    for (Mapped& m : mapped_) {
+      raw_out_.clear();
+      m.decoder.flush(raw_out_);
+      for (const est::RawSample& s : raw_out_)
+        emit(m.channel, s);
+    }
+  }
+
+  // Frames, samples, gaps and decoding problems over every decoder.
+  SourceCounters counters() const {
+    SourceCounters c;
+    c.frames = frames_;
+    c.samples = samples_;
+    c.counter_gaps = gaps_;
+    if (native_) {
+      for (std::uint8_t node : native_->settings().nodes) {
+        const auto& n = native_->counters(node);
+        c.decode_errors +=
+            n.bad_length + n.bad_version + n.unknown_ids + n.missing_gyro + n.missing_accel;
+      }
+    }
+    for (const Mapped& m : mapped_) {
+      const auto& k = m.decoder.counters();
+      c.decode_errors += k.bad_length + k.missing_gyro + k.missing_accel + k.not_available;
+    }
+    return c;
+  }
+
+ private:
+  struct Mapped {
+    std::size_t channel;
+    proto::CanSignalDecoder decoder;
+  };
+  void emit(std::size_t channel, const est::RawSample& s) {
+    ++samples_;
+    if ((s.flags & est::kCounterGap) != 0)
+      ++gaps_;
+    on_sample_(channel, s);
+  }
+
+  SampleSource::SampleHandler on_sample_;
+  std::optional<proto::NativeCanDecoder> native_;
+  std::array<std::size_t, proto::kNativeCanNodes> channel_of_node_{};
+  std::vector<Mapped> mapped_;
+  std::vector<proto::NodeSample> node_out_;
+  std::vector<est::RawSample> raw_out_;
+  std::uint64_t frames_ = 0, samples_ = 0, gaps_ = 0;
+};
+
+std::string names_of(const std::vector<CanSensorSpec>& sensors) {
+  std::string n;
+  for (const CanSensorSpec& s : sensors)
+    n += (n.empty() ? "" : ", ") + s.name;
+  return n;
+}
+
+class SocketCanSource final : public SampleSource {
+ public:
+  SocketCanSource(boost::asio::io_context& io, const SocketCanSettings& can,
+                  const std::vector<CanSensorSpec>& sensors, SampleHandler on_sample,
+                  StateHandler on_state)
+      : demux_(sensors, std::move(on_sample)),
+        what_("CAN " + can.interface + " (" + names_of(sensors) + ")"),
+        rx_(
+            io, can,
+            [this](std::span<const proto::CanFrame> frames) {
+              for (const proto::CanFrame& f : frames)
+                demux_.feed(f);
+            },
+            [on_state = std::move(on_state)](const CanEvent& e) {
+              if (const auto* s = std::get_if<LinkStateChange>(&e); s != nullptr && on_state) {
+                on_state(s->state, s->message);
+              }
+            }) {}
+  void start() override { rx_.start(); }
+  void stop() override { rx_.stop(); }
+  LinkState state() const override { return rx_.state(); }
+  SourceCounters counters() const override {
+    SourceCounters c = demux_.counters();
+    c.drops = rx_.counters().kernel_drops;
+    c.reopens = rx_.counters().reopen_attempts;
+    return c;
+  }
+  std::string describe() const override { return what_; }
+
+ private:
+  CanDemux demux_;
+  std::string what_;
+  SocketCanReceiver rx_;  // last: its handlers use the members above
+};
+
+class CandumpSource final : public SampleSource {
+ public:
+  CandumpSource(boost::asio::io_context& io, const std::string& path, const ReplaySettings& r,
+                const std::vector<CanSensorSpec>& sensors, SampleHandler on_sample,
+                DoneHandler on_done)
+      : demux_(sensors, std::move(on_sample)),
+        what_("replay " + path + " (candump log: " + names_of(sensors) + ")"),
+        replay_(
+            io, path, r,
+            [this](const proto::CandumpRecord& rec) {
+              if (!rec.error_frame && !rec.remote)
+                demux_.feed(rec.frame);
+            },
+            [this, done = std::move(on_done)](std::exception_ptr e) {
+              demux_.flush();
+              if (done)
+                done(e);
+            }) {}
+  void start() override { replay_.start(); }
+  void stop() override { replay_.stop(); }
+  LinkState state() const override {
+    return replay_.counters().finished ? LinkState::kDown : LinkState::kUp;
+  }
+  SourceCounters counters() const override { return demux_.counters(); }
+  std::string describe() const override { return what_; }
+
+ private:
+  CanDemux demux_;
+  std::string what_;
+  CandumpReplay replay_;
+};
+
+}  // namespace
+
+std::unique_ptr<SampleSource> make_socketcan_source(boost::asio::io_context& io,
+                                                    const SocketCanSettings& can,
+                                                    const std::vector<CanSensorSpec>& sensors,
+                                                    SampleSource::SampleHandler on_sample,
+                                                    SampleSource::StateHandler on_state) {
+  return std::make_unique<SocketCanSource>(io, can, sensors, std::move(on_sample),
+                                           std::move(on_state));
+}
+
+std::unique_ptr<SampleSource> make_candump_replay_source(boost::asio::io_context& io,
+                                                         const std::string& path,
+                                                         const ReplaySettings& replay,
+                                                         const std::vector<CanSensorSpec>& sensors,
+                                                         SampleSource::SampleHandler on_sample,
+                                                         SampleSource::DoneHandler on_done) {
+  return std::make_unique<CandumpSource>(io, path, replay, sensors, std::move(on_sample),
+                                         std::move(on_done));
+}
+
+}  // namespace gaitd::drivers
