@@ -3,7 +3,8 @@
 // the native protocol in real time; the SocketCAN driver receives it, the native decoder
 // pairs the frames, and the estimator finds the same strides as the offline path on the
 // simulator's own record of the samples. candump records the bus at the same time, and its
-// log, decoded through the shipped DBC and mapping, gives the same samples again.
+// log, decoded through the shipped DBC and mapping, gives the same samples again. canplayer
+// puts a log back on the bus.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -163,6 +164,48 @@ TEST(SimOverVcan, TwoFeetInRealTimeGiveTheOfflineStrides) {
     ASSERT_EQ(via_dbc[k].accel, live[0][k].accel) << k;
   }
   fs::remove_all(dir);
+}
+
+// canplayer (can-utils) replays a candump log onto the bus; the driver receives its frames.
+TEST(Canplayer, ReplaysALogOntoTheBus) {
+  const std::string iface = vcan_interface();
+  const fs::path log =
+      fs::temp_directory_path() / ("gaitd-canplayer-" + std::to_string(getpid()) + ".log");
+  {
+    std::ofstream out(log);
+    for (int i = 0; i < 20; ++i) {
+      proto::CanFrame f;
+      f.id = 0x100 + static_cast<std::uint32_t>(i % 3);
+      f.len = 8;
+      f.data[0] = static_cast<std::uint8_t>(i);
+      f.t_s = 1000.0 + i * 0.001;
+      out << proto::format_candump_line(f, "vcan0") << '\n';
+    }
+  }
+  boost::asio::io_context io;
+  drivers::SocketCanSettings cs;
+  cs.interface = iface;
+  std::vector<proto::CanFrame> got;
+  drivers::SocketCanReceiver rx(io, cs, [&](std::span<const proto::CanFrame> frames) {
+    got.insert(got.end(), frames.begin(), frames.end());
+  });
+  rx.start();
+  ASSERT_EQ(rx.state(), drivers::LinkState::kUp);
+  Child player({"canplayer", "-I", log.string(), iface + "=vcan0"});
+  const auto end = std::chrono::steady_clock::now() + 10s;
+  while ((player.running() || got.size() < 20) && std::chrono::steady_clock::now() < end) {
+    io.restart();
+    io.run_for(20ms);
+  }
+  EXPECT_EQ(player.wait(), 0);
+  rx.stop();
+  ASSERT_EQ(got.size(), 20u);
+  for (int i = 0; i < 20; ++i) {
+    EXPECT_EQ(got[static_cast<std::size_t>(i)].id, 0x100u + static_cast<std::uint32_t>(i % 3));
+    EXPECT_EQ(got[static_cast<std::size_t>(i)].data[0], i);
+  }
+  std::cout << "canplayer: 20 frames replayed, " << got.size() << " received\n";
+  fs::remove(log);
 }
 
 }  // namespace
