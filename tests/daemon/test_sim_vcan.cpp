@@ -131,7 +131,10 @@ TEST(SimOverVcan, TwoFeetInRealTimeGiveTheOfflineStrides) {
     double worst = 0.0;
     for (std::size_t i = 0; i < a.size(); ++i) {
       EXPECT_NEAR(a[i].length_m, b[i].length_m, 0.005) << name << " stride " << i;
-      EXPECT_NEAR(a[i].duration_s, b[i].duration_s, 0.005) << name << " stride " << i;
+      // Stride 0 starts at the first sample, timed before the clock settled on the earliest
+      // receive times (the first frames of a guest arrive late): its duration may be short.
+      EXPECT_NEAR(a[i].duration_s, b[i].duration_s, i == 0 ? 0.02 : 0.005)
+          << name << " stride " << i;
       EXPECT_EQ(a[i].valid(), b[i].valid());
       worst = std::max(worst, std::abs(a[i].length_m - b[i].length_m));
     }

@@ -146,6 +146,23 @@ init=$run/guest-init.sh
 cmd=""
 for a in "$@"; do cmd="$cmd $(shquote "$a")"; done
 
+# The guest mounts its own tmpfs on /tmp and /run, which hides a checkout or build tree the
+# host keeps there (CI may clone under /tmp): such trees are mounted again at the same path,
+# read-only, from the host.
+repo=$(cd "$(dirname "$0")/../.." && pwd)
+remount=""
+for d in "$repo" "$(dirname "$bin")"; do
+  case $d in
+    "$repo"/* ) [ "$d" = "$repo" ] || continue ;;
+  esac
+  case $d in
+    /tmp | /tmp/* | /run | /run/*)
+      remount="$remount
+mkdir -p $(shquote "$d") && mount -r -t hostfs none $(shquote "$d") -o $(shquote "$d") ||
+  setup_failed $(shquote "cannot mount the host's $d read-only")" ;;
+  esac
+done
+
 # The guest's init. It runs as PID 1 in the guest, as root over a read-only host root:
 # it writes only to its own tmpfs mounts and to $results (the hostfs mount below).
 cat >"$init" <<EOF
@@ -170,6 +187,7 @@ setup_failed() {
   echo "gaitd-vcan guest: \$1"
   guest_off
 }
+$remount
 M=/usr/lib/uml/modules/\$(uname -r)/kernel
 [ -d "\$M" ] || setup_failed "no modules for the guest kernel \$(uname -r) under /usr/lib/uml/modules"
 for m in net/can/can.ko net/can/can-raw.ko drivers/net/can/dev/can-dev.ko drivers/net/can/vcan.ko; do
