@@ -47,6 +47,7 @@ add_subdirectory(estimator)
 add_subdirectory(proto)
 add_subdirectory(drivers)
 add_subdirectory(daemon)
+include(${PROJECT_SOURCE_DIR}/systemd/install.cmake OPTIONAL)
 
 if(BUILD_TESTING)
   add_subdirectory(tests)

@@ -32,3 +32,10 @@ target_link_libraries(gaitd-sim PRIVATE gaitd::offline_core gaitd::drivers CLI11
 target_compile_definitions(gaitd-sim PRIVATE
   GAITD_CAN_MAPPING_DIR="${PROJECT_SOURCE_DIR}/proto/can")
 install(TARGETS gaitd-sim RUNTIME DESTINATION bin)
+
+# The daemon's parts, each in a fragment of its own.
+include(${CMAKE_CURRENT_SOURCE_DIR}/config.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/store.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/server.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/gaitctl.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/gaitd.cmake OPTIONAL)

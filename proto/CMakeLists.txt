@@ -15,3 +15,4 @@ target_link_libraries(gaitd_proto
 include(${CMAKE_CURRENT_SOURCE_DIR}/uart.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/can.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/candump.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/client.cmake OPTIONAL)

@@ -8,3 +8,4 @@ gaitd_add_test(test_proto
 include(${CMAKE_CURRENT_SOURCE_DIR}/uart.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/can.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/candump.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/client.cmake OPTIONAL)
