@@ -309,6 +309,7 @@ void StrideEstimator::append_propagated(const Buffered& b) {
       s_.midpoint_rate ? Eigen::Vector3d(0.5 * (prev.s.omega_b + b.s.omega_b)) : prev.s.omega_b;
   Buffered nb = b;
   nb.q = normalized(propagate(prev.q, w, dt));
+  live_ = {make_attitude(nb.q), nb.s.t_s, true, true};
   seg_.push_back(nb);
   seg_reasons_ |= reasons_of(b.s.flags);
 }
@@ -522,6 +523,7 @@ Quaternion StrideEstimator::stance_attitude() const {
 void StrideEstimator::emit_stance_point(const Buffered& b) {
   const Quaternion q = stance_attitude();
   attitude_ = make_attitude(q);
+  live_ = {attitude_, b.s.t_s, false, true};
   if (!s_.emit_trajectory)
     return;
   TrajectoryPoint tp;

@@ -74,6 +74,36 @@ TEST(StrideEstimator, StridesAreConsecutiveAndPositionsAdd) {
               0.05);
 }
 
+// The live attitude follows the walk within the detector's delay: unknown before the first
+// alignment, then moving through every swing, close to the truth (noiseless, 25 °C).
+TEST(StrideEstimator, LiveAttitudeTracksTheWalk) {
+  const sim::Trajectory traj{sim::TrajectorySettings{}};
+  const sim::Recording rec = sim::simulate(traj, kModel, 25.0, 1);
+  EstimatorSettings es;
+  es.rate_hz = 200.0;
+  StrideEstimator est(es);
+  Calibrator cal(kModel.table({25.0}));
+  std::size_t moving = 0, known = 0;
+  double worst_deg = 0.0, prev_t = -1.0;
+  for (std::size_t k = 0; k < rec.raw.size(); ++k) {
+    est.feed(cal.apply(rec.raw[k]));
+    const auto& live = est.live_attitude();
+    if (!live.known)
+      continue;
+    ++known;
+    moving += live.moving ? 1 : 0;
+    EXPECT_GE(live.t_s, prev_t);
+    EXPECT_LE(live.t_s, rec.raw[k].t_s);
+    EXPECT_GT(live.t_s, rec.raw[k].t_s - 0.2);  // within the detector's window and pre-roll
+    prev_t = live.t_s;
+    const auto idx = static_cast<std::size_t>(std::lround(live.t_s * 200.0));
+    worst_deg = std::max(worst_deg, angle_between(live.att.q, rec.truth[idx].q) / kDegToRad);
+  }
+  EXPECT_GT(known, rec.raw.size() * 9 / 10);
+  EXPECT_GT(moving, known / 4);  // the swing is about 40 % of the cycle
+  EXPECT_LT(worst_deg, 2.0);
+}
+
 // The paper (§3–4): under the gyroscope's thermal mismatch SLERP lowers the orientation error.
 TEST(StrideEstimator, SlerpLowersOrientationErrorUnderGyroMismatch) {
   for (const int cycles : {1, 2}) {

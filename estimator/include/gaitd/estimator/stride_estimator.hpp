@@ -110,6 +110,17 @@ class StrideEstimator {
 
   // The attitude of the most recent finalised sample (corrected where known).
   const Attitude& attitude() const { return attitude_; }
+
+  // The newest attitude the estimator has, for live display: during a motion the propagated
+  // q_k of eq. (3) before its SLERP correction (the correction needs the end foot-flat), in
+  // a foot-flat the aligned attitude. It trails the input by the detector's window.
+  struct LiveAttitude {
+    Attitude att;
+    double t_s = 0.0;     // time of the sample it belongs to, s
+    bool moving = false;  // inside an integration interval
+    bool known = false;   // false until the first alignment
+  };
+  const LiveAttitude& live_attitude() const { return live_; }
   bool aligned() const { return state_ != State::kWaitStill; }
 
  private:
@@ -190,6 +201,7 @@ class StrideEstimator {
   std::uint64_t stride_index_ = 0;
 
   Attitude attitude_;
+  LiveAttitude live_;
   std::vector<StrideResult> out_strides_;
   std::vector<TrajectoryPoint> out_traj_;
 };
