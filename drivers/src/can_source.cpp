@@ -138,6 +138,7 @@ class SocketCanSource final : public SampleSource {
     SourceCounters c = demux_.counters();
     c.drops = rx_.counters().kernel_drops;
     c.reopens = rx_.counters().reopen_attempts;
+    c.bus_errors = rx_.counters().error_frames;
     return c;
   }
   std::string describe() const override { return what_; }

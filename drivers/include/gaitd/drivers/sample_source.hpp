@@ -26,6 +26,7 @@ struct SourceCounters {
   std::uint64_t drops = 0;          // lost before decoding (kernel drops, overruns)
   std::uint64_t counter_gaps = 0;   // samples flagged kCounterGap
   std::uint64_t reopens = 0;        // times the link was opened again after a failure
+  std::uint64_t bus_errors = 0;     // CAN error frames received (bus-off, controller, ...)
 };
 
 class SampleSource {
