@@ -1,5 +1,6 @@
 // One stride as one line of JSON: the output format of gaitd-offline --strides
-// (documented in docs/offline-csv.md, "Output").
+// (documented in docs/offline-csv.md, "Output"). The fields after "index" are those of the
+// daemon's STRIDE object (proto::client::add_stride_fields, proto/client-protocol.md).
 #pragma once
 
 #include <string>

@@ -1,0 +1,180 @@
+// The client protocol v1 (proto/client-protocol.md): newline-delimited JSON on the daemon's
+// Unix socket, in the habits of gpsd. Requests `?NAME;` / `?NAME={...};` are parsed here,
+// and every server object is encoded here, so the daemon, gaitctl and the offline tool share
+// one set of field names, units and rounding.
+//
+// Encoders leave out fields that have no value (never null). Parsing never throws, whatever
+// the input: every problem is a RequestError whose message names the command and the key.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <variant>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "gaitd/estimator/types.hpp"
+
+namespace gaitd::proto::client {
+
+using Json = nlohmann::ordered_json;
+
+// minor: compatible additions (new objects, new fields, new optional keys); major: breaking.
+inline constexpr int kProtoMajor = 1;
+inline constexpr int kProtoMinor = 0;
+inline constexpr std::size_t kMaxRequestBytes = 4096;  // one request line, without "\n"
+inline constexpr std::uint64_t kDefaultStridesLimit = 100;
+inline constexpr std::uint64_t kMaxStridesLimit = 1000;
+inline constexpr double kDefaultAttitudeRateHz = 10.0;
+
+// ---- Requests -------------------------------------------------------------------------
+
+struct VersionReq {};
+struct PollReq {};
+struct DevicesReq {};
+struct StatusReq {};
+struct DeviceReq {
+  std::optional<std::string> device;  // absent: every configured sensor
+};
+// Each key present only when the client sent it. device "" = back to all devices.
+struct WatchReq {
+  std::optional<bool> enable, strides, attitude;
+  std::optional<double> rate_hz;  // > 0, finite
+  std::optional<std::string> device;
+};
+struct StridesReq {
+  std::optional<std::string> device;           // absent: all sensors
+  std::uint64_t since = 0;                     // first stride index wanted (inclusive)
+  std::uint64_t limit = kDefaultStridesLimit;  // 1..kMaxStridesLimit
+};
+using Request =
+    std::variant<VersionReq, WatchReq, PollReq, DevicesReq, DeviceReq, StatusReq, StridesReq>;
+
+struct RequestError {
+  std::string message;  // for an ERROR object, e.g. `?WATCH: "rate" must be a number`
+};
+using ParsedCommand = std::variant<Request, RequestError>;
+
+// One request line (without the "\n"; a trailing "\r" and whitespace are ignored) -> its
+// commands in order, each a Request or an error. A blank line gives no commands. After an
+// error inside a command that still ends in ';' parsing goes on with the next command;
+// after a structural error (no '?', no ';', unterminated JSON) the rest of the line is
+// dropped. A line over kMaxRequestBytes gives the single error "request too long ...".
+std::vector<ParsedCommand> parse_request_line(std::string_view line);
+
+// The request as a client sends it: "?WATCH={"enable":true,"rate":5.0};" (no "\n"). Keys
+// in a fixed order; StridesReq always carries since and limit. parse_request_line inverts it.
+std::string request_text(const Request& request);
+
+// The name of a request: "WATCH" etc.
+std::string_view command_name(const Request& request);
+
+// ---- Watch state ----------------------------------------------------------------------
+
+struct WatchState {
+  bool enable = false;
+  bool strides = true;
+  bool attitude = false;
+  double rate_hz = kDefaultAttitudeRateHz;  // ATT rate asked for, Hz (the server caps it)
+  std::optional<std::string> device;        // absent: all devices
+};
+
+// The state after a ?WATCH: keys present replace the current values, others stay; enabling
+// without a "strides" key turns strides on; "device":"" clears the device filter.
+WatchState apply_watch(const WatchState& current, const WatchReq& request);
+
+// ---- What the server reports ------------------------------------------------------------
+
+struct StrideRecord {
+  std::string device;
+  std::uint64_t index = 0;   // per-sensor stride index, monotonic across restarts
+  std::int64_t session = 0;  // daemon run that computed it
+  double time_unix_s = 0;    // wall clock when computed, s since 1970 UTC
+  est::StrideResult result;  // result.index is not sent (index above replaces it)
+};
+
+struct AttRecord {
+  std::string device;
+  double time_unix_s = 0;  // wall clock, s since 1970 UTC
+  double t_s = 0;          // sensor time of the sample, s
+  est::Attitude att;       // q from R onto B; the Euler angles sent are derived from q
+  bool aligned = false;    // the estimator has found its first foot-flat
+  bool moving = false;     // inside a stride's motion (not at foot-flat)
+};
+
+enum class DeviceState { kStreaming, kStale, kReconnecting, kEnded };
+std::string_view to_string(DeviceState state);  // "streaming", "stale", ...
+
+struct DeviceCounters {
+  std::uint64_t frames = 0, samples = 0, decode_errors = 0, drops = 0, bus_errors = 0,
+                counter_gaps = 0, reopens = 0, strides = 0, invalid_strides = 0, saturated = 0,
+                non_finite = 0, time_backwards = 0, time_jumps = 0, temp_out_of_range = 0,
+                temp_unknown = 0, missing_channel = 0, too_long = 0, ignored_motions = 0;
+};
+
+struct DeviceInfo {
+  std::string name;       // configured sensor name, e.g. "left_foot"
+  std::string transport;  // "can", "uart", "replay", "sim"
+  std::string path;       // "can0", "/dev/ttyUSB0", a file
+  std::string driver;     // "native CAN v1 node 0" etc.
+  DeviceState state = DeviceState::kReconnecting;
+  std::string detail;                     // last link message; "" = left out
+  double rate_hz = 0;                     // nominal sample rate, Hz
+  std::string calibration;                // calibration file; "" = left out
+  double cal_min_c = 25, cal_max_c = 25;  // temperature range of the calibration table, deg C
+  std::optional<double> temp_c;           // last sensor temperature, deg C
+  bool temp_out_of_range_now = false;     // the last temperature is outside the table
+  bool aligned = false;
+  DeviceCounters counters;
+};
+
+struct StatusInfo {
+  std::string release;
+  double time_unix_s = 0;
+  double uptime_s = 0;
+  std::size_t clients = 0;
+  std::int64_t session = 0;
+  std::string store;  // database path; "" = left out (no store)
+  std::uint64_t strides_stored = 0;
+  std::vector<DeviceInfo> devices;
+};
+
+// ---- Encoders (every object has "class" first) -------------------------------------------
+
+// The StrideResult fields, t_start_s .. valid[, reason], appended to j: the field names,
+// rounding (1 us, 1 um, 1e-4 deg, 1e-9 for quaternion components) and order shared by the
+// STRIDE object and gaitd-offline --strides.
+void add_stride_fields(Json& j, const est::StrideResult& s);
+
+// x rounded to `decimals` decimal places, -0 turned into 0 (non-finite values unchanged).
+double rounded(double x, int decimals);
+
+Json version(std::string_view release);
+Json watch(const WatchState& state);
+Json stride(const StrideRecord& record);
+Json att(const AttRecord& record);
+Json device(const DeviceInfo& info);
+Json devices(const std::vector<DeviceInfo>& infos);
+Json status(const StatusInfo& info);
+// strides: STRIDE objects (latest per sensor); atts: ATT objects (per sensor).
+Json poll(double now_unix_s, std::size_t active, std::vector<Json> strides, std::vector<Json> atts);
+Json strides_reply(const StridesReq& request, std::vector<Json> strides, bool more);
+Json error(std::string_view message);
+Json dropped(std::uint64_t lines, std::uint64_t total);
+Json shutdown(std::string_view message);
+
+// Compact dump + "\n". Invalid UTF-8 is replaced by U+FFFD; never throws.
+std::string line(const Json& j);
+
+// "2026-12-13T16:50:14.123Z": UTC, rounded to the millisecond; clamped to years 1970..9999
+// (a non-finite time gives the epoch).
+std::string iso_time(double unix_s);
+
+// The inverse of iso_time for "YYYY-MM-DDTHH:MM:SS[.fff...]Z"; nullopt when malformed.
+std::optional<double> parse_iso_time(std::string_view text);
+
+}  // namespace gaitd::proto::client

@@ -1,0 +1,536 @@
+// gaitctl: its text output, how it reacts to each object, its socket reader, and the
+// executable against a scripted server on a real Unix socket (the end-to-end test against
+// gaitd itself is elsewhere).
+#include <gtest/gtest.h>
+#include <poll.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "gaitctl_format.hpp"
+#include "gaitctl_socket.hpp"
+#include "gaitd/estimator/quaternion.hpp"
+#include "gaitd/proto/client_protocol.hpp"
+
+namespace gaitd::ctl {
+namespace {
+
+namespace client = proto::client;
+namespace fs = std::filesystem;
+
+constexpr double kT0 = 1797180614.123;  // 2026-12-13T16:50:14.123Z
+const FormatOptions kUtc{true, false};
+
+Json a_stride(std::uint64_t index = 1234, bool valid = true) {
+  client::StrideRecord r;
+  r.device = "left_foot";
+  r.index = index;
+  r.session = 3;
+  r.time_unix_s = kT0;
+  r.result.duration_s = 1.32;
+  r.result.length_m = 1.1004;
+  r.result.speed_mps = 1.1004 / 1.32;
+  r.result.heading_change_rad = -10 * est::kDegToRad;
+  r.result.max_clearance_m = 0.1254;
+  if (!valid)
+    r.result.reasons = est::kTooShort;
+  return client::stride(r);
+}
+
+Json an_att() {
+  client::AttRecord a;
+  a.device = "left_foot";
+  a.time_unix_s = kT0;
+  a.t_s = 5;
+  a.att.q = est::from_euler(0, 20 * est::kDegToRad, 90 * est::kDegToRad);
+  a.aligned = true;
+  a.moving = true;
+  return client::att(a);
+}
+
+client::DeviceInfo a_device() {
+  client::DeviceInfo d;
+  d.name = "left_foot";
+  d.transport = "can";
+  d.path = "can0";
+  d.driver = "native CAN v1 node 0";
+  d.state = client::DeviceState::kStreaming;
+  d.rate_hz = 200;
+  d.cal_min_c = 15;
+  d.cal_max_c = 35;
+  d.temp_c = 24.56;
+  d.counters.samples = 5000;
+  d.counters.strides = 12;
+  d.counters.invalid_strides = 1;
+  d.counters.drops = 2;
+  d.counters.ignored_motions = 4;
+  return d;
+}
+
+std::string text(const Json& j) {
+  std::string l = client::line(j);
+  l.pop_back();
+  return l;
+}
+
+// ---- formatting ----
+
+TEST(GaitctlFormat, ClockTime) {
+  Json j = {{"time", "2026-12-13T16:50:14.123Z"}};
+  EXPECT_EQ(clock_time(j, kUtc), "16:50:14.123");
+  EXPECT_EQ(clock_time(j, FormatOptions{true, true}), "2026-12-13 16:50:14.123");
+  EXPECT_EQ(clock_time(Json::object(), kUtc), "-");
+  EXPECT_EQ(clock_time(Json{{"time", "yesterday"}}, kUtc), "-");
+  // Local time has the same milliseconds and minutes (zones are whole quarter hours).
+  const std::string local = clock_time(j, FormatOptions{});
+  ASSERT_EQ(local.size(), 12u);
+  EXPECT_EQ(local.substr(6), "14.123");
+}
+
+TEST(GaitctlFormat, StrideRowsLineUpWithTheHeader) {
+  const std::string header = stride_header(kUtc);
+  const std::string row = stride_row(a_stride(), kUtc);
+  EXPECT_EQ(header,
+            "TIME          DEVICE          INDEX  LENGTH_M   DUR_S  SPEED_M/S  DHEAD_DEG  "
+            "CLEAR_CM  STATUS\n");
+  EXPECT_EQ(row,
+            "16:50:14.123  left_foot        1234     1.100   1.320      0.834      -10.0      "
+            "12.5  valid\n");
+  EXPECT_EQ(header.find("STATUS"), row.find("valid"));
+  EXPECT_EQ(header.find("CLEAR_CM") + 8, row.find("12.5") + 4);  // right-aligned
+
+  const std::string bad = stride_row(a_stride(7, false), kUtc);
+  EXPECT_NE(bad.find("invalid: too_short"), std::string::npos) << bad;
+  // Missing fields print as "-", never throw.
+  const std::string empty = stride_row(Json{{"class", "STRIDE"}}, kUtc);
+  EXPECT_EQ(empty.substr(0, 14), "-             ");
+  EXPECT_EQ(empty.back(), '\n');
+
+  const FormatOptions dated{true, true};
+  EXPECT_EQ(stride_header(dated).find("STATUS"), stride_row(a_stride(), dated).find("valid"));
+}
+
+TEST(GaitctlFormat, AttRow) {
+  const std::string row = att_row(an_att(), kUtc);
+  EXPECT_EQ(row.rfind("16:50:14.123  left_foot     ATT  roll ", 0), 0u) << row;
+  EXPECT_NE(row.find("pitch   20.0"), std::string::npos) << row;
+  EXPECT_NE(row.find("yaw   90.0 deg"), std::string::npos) << row;
+  EXPECT_NE(row.find("  q 0.6964 "), std::string::npos) << row;  // w first
+  EXPECT_NE(row.find("moving"), std::string::npos);
+  EXPECT_EQ(row.find("not aligned"), std::string::npos);
+  EXPECT_EQ(std::count(row.begin(), row.end(), '\n'), 1);
+}
+
+TEST(GaitctlFormat, DeviceLine) {
+  client::DeviceInfo d = a_device();
+  EXPECT_EQ(device_line(client::device(d)),
+            "DEVICE left_foot: streaming (can can0, native CAN v1 node 0, 200.0 Hz, 24.6 C)\n");
+  d.state = client::DeviceState::kReconnecting;
+  d.detail = "bus-off";
+  d.temp_c = 40;
+  d.temp_out_of_range_now = true;
+  EXPECT_EQ(device_line(client::device(d)),
+            "DEVICE left_foot: reconnecting (can can0, native CAN v1 node 0, 200.0 Hz, 40.0 C "
+            "(outside the calibration, 15.0..35.0 C)) - bus-off\n");
+}
+
+TEST(GaitctlFormat, Table) {
+  EXPECT_EQ(table({"A", "BB", "C"}, {{"xxx", "1", "end"}, {"y", "222", ""}}, {false, true}),
+            "A     BB  C\n"
+            "xxx    1  end\n"
+            "y    222\n");
+}
+
+TEST(GaitctlFormat, DevicesAndStatus) {
+  client::DeviceInfo right = a_device();
+  right.name = "right_foot";
+  right.state = client::DeviceState::kStale;
+  right.temp_c.reset();
+  const std::string t = devices_table(client::devices({a_device(), right}));
+  std::istringstream in(t);
+  std::string header, l1, l2;
+  std::getline(in, header);
+  std::getline(in, l1);
+  std::getline(in, l2);
+  EXPECT_EQ(header.rfind("DEVICE      STATE      LINK      RATE_HZ  TEMP_C", 0), 0u) << t;
+  EXPECT_EQ(l1.rfind("left_foot   streaming  can:can0    200.0    24.6", 0), 0u) << t;
+  EXPECT_EQ(l2.rfind("right_foot  stale      can:can0    200.0       -", 0), 0u) << t;
+  EXPECT_NE(l1.find("native CAN v1 node 0"), std::string::npos);
+  EXPECT_EQ(devices_table(client::devices({})), "no devices configured\n");
+
+  client::StatusInfo s;
+  s.release = "0.4.0";
+  s.time_unix_s = kT0;
+  s.uptime_s = 3723;
+  s.clients = 2;
+  s.session = 17;
+  s.store = "/var/lib/gaitd/strides.db";
+  s.strides_stored = 900;
+  s.devices = {a_device()};
+  const std::string st = status_text(client::status(s), kUtc);
+  EXPECT_EQ(st.rfind("gaitd 0.4.0  up 1h 02m 03s  clients 2  session 17\n"
+                     "time  2026-12-13 16:50:14.123 UTC\n"
+                     "store /var/lib/gaitd/strides.db  900 strides stored\n\n",
+                     0),
+            0u)
+      << st;
+  EXPECT_NE(st.find("drops=2 ignored_motions=4"), std::string::npos) << st;
+  EXPECT_NE(st.find("15.0..35.0"), std::string::npos) << st;
+}
+
+TEST(GaitctlFormat, StridesAndPoll) {
+  client::StridesReq q;
+  q.since = 1233;
+  q.limit = 2;
+  q.device = "left_foot";
+  const std::string t =
+      strides_text(client::strides_reply(q, {a_stride(1233), a_stride(1234, false)}, true), kUtc);
+  EXPECT_NE(t.find("2026-12-13 16:50:14.123  left_foot"), std::string::npos) << t;
+  EXPECT_NE(t.find("(more strides: gaitctl strides --since 1235 --device left_foot)"),
+            std::string::npos)
+      << t;
+  EXPECT_EQ(std::count(t.begin(), t.end(), '\n'), 4);
+  q.device.reset();
+  EXPECT_EQ(strides_text(client::strides_reply(q, {}, false), kUtc),
+            "no strides from index 1233\n");
+
+  const std::string p = poll_text(client::poll(kT0, 1, {a_stride()}, {an_att()}), kUtc);
+  EXPECT_EQ(p.rfind("time 16:50:14.123  1 device(s) streaming\nTIME", 0), 0u) << p;
+  EXPECT_NE(p.find("ATT"), std::string::npos);
+  EXPECT_NE(poll_text(client::poll(kT0, 0, {}, {}), kUtc).find("no strides yet"),
+            std::string::npos);
+}
+
+TEST(GaitctlFormat, VersionWatchDuration) {
+  EXPECT_EQ(version_text(client::version("0.4.0")), "gaitd 0.4.0, protocol 1.0\n");
+  client::WatchState w;
+  w.enable = true;
+  EXPECT_EQ(watch_text(client::watch(w)), "# watching strides on all devices\n");
+  w.attitude = true;
+  w.rate_hz = 5;
+  w.device = "left_foot";
+  EXPECT_EQ(watch_text(client::watch(w)),
+            "# watching strides and attitude at 5.0 Hz on device left_foot\n");
+  EXPECT_EQ(duration_text(12.34), "12.3 s");
+  EXPECT_EQ(duration_text(245), "4m 05s");
+  EXPECT_EQ(duration_text(90061), "1d 01h 01m");
+}
+
+// ---- reacting to lines ----
+
+TEST(GaitctlWatchPrinter, CountsDataObjectsOnly) {
+  WatchPrinter p(2, false, kUtc);
+  client::WatchState w;
+  w.enable = true;
+  Step s = p.feed(text(client::version("0.4.0")));
+  EXPECT_EQ(s.out, "# gaitd 0.4.0, protocol 1.0\n");
+  EXPECT_FALSE(s.exit_code);
+  s = p.feed(text(client::devices({a_device()})));
+  EXPECT_EQ(s.out.rfind("DEVICE left_foot: streaming", 0), 0u);
+  s = p.feed(text(client::watch(w)));
+  EXPECT_EQ(s.out, "# watching strides on all devices\n" + stride_header(kUtc));
+  s = p.feed(text(client::device(a_device())));
+  EXPECT_FALSE(s.exit_code);
+  s = p.feed(text(client::dropped(5, 9)));
+  EXPECT_TRUE(s.out.empty());
+  EXPECT_NE(s.err.find("dropped 5 lines"), std::string::npos);
+  s = p.feed(text(a_stride()));
+  EXPECT_EQ(s.out, stride_row(a_stride(), kUtc));
+  EXPECT_FALSE(s.exit_code);
+  s = p.feed(text(an_att()));
+  EXPECT_EQ(s.out, att_row(an_att(), kUtc));
+  EXPECT_EQ(s.exit_code, 0);
+  EXPECT_EQ(p.data_count(), 2u);
+}
+
+TEST(GaitctlWatchPrinter, JsonShutdownErrorAndVersionMismatch) {
+  WatchPrinter j(0, true, kUtc);
+  const std::string v = text(client::version("0.4.0"));
+  EXPECT_EQ(j.feed(v).out, v + "\n");
+  const std::string st = text(a_stride());
+  for (int i = 0; i < 5; ++i)
+    EXPECT_FALSE(j.feed(st).exit_code);  // -n 0: no limit
+  const Step down = j.feed(text(client::shutdown("gaitd stopping (SIGTERM)")));
+  EXPECT_EQ(down.exit_code, 0);
+  EXPECT_EQ(down.out, text(client::shutdown("gaitd stopping (SIGTERM)")) + "\n");
+
+  WatchPrinter t(0, false, kUtc);
+  const Step bye = t.feed(text(client::shutdown("gaitd stopping (SIGTERM)")));
+  EXPECT_EQ(bye.out, "# gaitd: gaitd stopping (SIGTERM)\n");
+  EXPECT_EQ(bye.exit_code, 0);
+  const Step err = t.feed(text(client::error("?WATCH: no device \"x\"")));
+  EXPECT_EQ(err.err, "gaitctl: gaitd: ?WATCH: no device \"x\"\n");
+  EXPECT_EQ(err.exit_code, 1);
+  const Step junk = t.feed("not json");
+  EXPECT_FALSE(junk.exit_code);
+  EXPECT_NE(junk.err.find("unreadable line"), std::string::npos);
+  EXPECT_TRUE(t.feed(R"({"class":"FUTURE","x":1})").out.empty());  // newer classes: ignored
+
+  Json v2 = client::version("9.0");
+  v2["proto_major"] = 2;
+  const Step old = t.feed(text(v2));
+  EXPECT_EQ(old.exit_code, 1);
+  EXPECT_EQ(old.err, "gaitctl: gaitd speaks protocol 2.0, this gaitctl speaks 1.0\n");
+}
+
+TEST(GaitctlReplyPrinter, WaitsForItsReply) {
+  ReplyPrinter p("DEVICES", false, kUtc);
+  Step s = p.feed(text(client::version("0.4.0")));
+  EXPECT_TRUE(s.out.empty());
+  EXPECT_FALSE(s.exit_code);
+  s = p.feed(text(client::devices({a_device()})));
+  EXPECT_EQ(s.out, devices_table(client::devices({a_device()})));
+  EXPECT_EQ(s.exit_code, 0);
+
+  ReplyPrinter v("VERSION", true, kUtc);
+  s = v.feed(text(client::version("0.4.0")));
+  EXPECT_EQ(s.out, text(client::version("0.4.0")) + "\n");
+  EXPECT_EQ(s.exit_code, 0);
+
+  ReplyPrinter e("STRIDES", false, kUtc);
+  s = e.feed(text(client::error(R"(?STRIDES: "limit" must be an integer from 1 to 1000)")));
+  EXPECT_EQ(s.exit_code, 1);
+  EXPECT_EQ(s.err, "gaitctl: gaitd: ?STRIDES: \"limit\" must be an integer from 1 to 1000\n");
+  s = e.feed(text(client::shutdown("gaitd stopping (SIGINT)")));
+  EXPECT_EQ(s.exit_code, 1);
+}
+
+// ---- a scripted server on a real Unix socket ----
+
+fs::path unique_dir() {
+  static int n = 0;
+  const fs::path d = fs::temp_directory_path() /
+                     ("gaitctl-test-" + std::to_string(::getpid()) + "-" + std::to_string(n++));
+  fs::create_directories(d);
+  return d;
+}
+
+// Listens on dir/s.sock; accepts one client, sends greeting lines, reads one request line,
+// sends the reply lines, then closes (after linger_ms).
+class ScriptedServer {
+ public:
+  ScriptedServer(std::vector<std::string> greeting, std::vector<std::string> replies,
+                 int linger_ms = 0)
+      : dir_(unique_dir()), path_((dir_ / "s.sock").string()) {
+    fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    sockaddr_un a{};
+    a.sun_family = AF_UNIX;
+    std::snprintf(a.sun_path, sizeof a.sun_path, "%s", path_.c_str());
+    if (::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 || ::listen(fd_, 4) != 0)
+      ADD_FAILURE() << "bind/listen " << path_;
+    thread_ = std::thread([this, greeting, replies, linger_ms] {
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, 5000) != 1)
+        return;
+      const int c = ::accept(fd_, nullptr, nullptr);
+      if (c < 0)
+        return;
+      for (const auto& l : greeting)
+        (void)::send(c, l.data(), l.size(), MSG_NOSIGNAL);
+      std::string req;
+      char ch = 0;
+      pollfd q{c, POLLIN, 0};
+      while (::poll(&q, 1, 5000) == 1 && ::recv(c, &ch, 1, 0) == 1 && ch != '\n')
+        req += ch;
+      request_ = req;
+      for (const auto& l : replies)
+        (void)::send(c, l.data(), l.size(), MSG_NOSIGNAL);
+      if (linger_ms > 0)
+        std::this_thread::sleep_for(std::chrono::milliseconds(linger_ms));
+      ::close(c);
+    });
+  }
+  ~ScriptedServer() {
+    if (thread_.joinable())
+      thread_.join();
+    ::close(fd_);
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+  const std::string& path() const { return path_; }
+  std::string request() {
+    if (thread_.joinable())
+      thread_.join();
+    return request_;
+  }
+
+ private:
+  fs::path dir_;
+  std::string path_;
+  int fd_ = -1;
+  std::thread thread_;
+  std::string request_;
+};
+
+TEST(GaitctlSocket, ReadsLinesThenEof) {
+  ScriptedServer srv({"first\r\n", "second\nthird"}, {});
+  LineSocket s;
+  std::string err, line;
+  ASSERT_TRUE(s.connect(srv.path(), err)) << err;
+  const auto deadline = LineSocket::Clock::now() + std::chrono::seconds(5);
+  ASSERT_TRUE(s.send_all("?POLL;\n", err));
+  ASSERT_EQ(s.read_line(line, deadline, err), LineSocket::Read::kLine);
+  EXPECT_EQ(line, "first");
+  ASSERT_EQ(s.read_line(line, deadline, err), LineSocket::Read::kLine);
+  EXPECT_EQ(line, "second");
+  ASSERT_EQ(s.read_line(line, deadline, err), LineSocket::Read::kLine);  // no final "\n"
+  EXPECT_EQ(line, "third");
+  EXPECT_EQ(s.read_line(line, deadline, err), LineSocket::Read::kEof);
+  EXPECT_EQ(srv.request(), "?POLL;");
+}
+
+TEST(GaitctlSocket, TimeoutAndConnectFailure) {
+  ScriptedServer srv({}, {}, 600);
+  LineSocket s;
+  std::string err, line;
+  ASSERT_TRUE(s.connect(srv.path(), err)) << err;
+  const auto t0 = LineSocket::Clock::now();
+  EXPECT_EQ(s.read_line(line, t0 + std::chrono::milliseconds(100), err),
+            LineSocket::Read::kTimeout);
+  EXPECT_GE(LineSocket::Clock::now() - t0, std::chrono::milliseconds(100));
+  ASSERT_TRUE(s.send_all("\n", err));
+
+  LineSocket none;
+  EXPECT_FALSE(none.connect("/nonexistent-gaitctl-dir/x.sock", err));
+  EXPECT_EQ(err, "No such file or directory");
+  EXPECT_FALSE(none.connect(std::string(200, 'a'), err));
+  EXPECT_EQ(err, "File name too long");
+}
+
+// ---- the executable ----
+
+struct ExeRun {
+  int rc = -1;
+  std::string out, err;
+};
+
+ExeRun gaitctl(const std::string& args) {
+  const fs::path d = unique_dir();
+  const std::string cmd = std::string("TZ=UTC ") + GAITCTL_EXE + " " + args + " >" +
+                          (d / "out").string() + " 2>" + (d / "err").string() + " </dev/null";
+  const int status = std::system(cmd.c_str());
+  ExeRun r;
+  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  auto slurp = [](const fs::path& p) {
+    std::ifstream in(p);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  r.out = slurp(d / "out");
+  r.err = slurp(d / "err");
+  fs::remove_all(d);
+  return r;
+}
+
+std::string L(const Json& j) {
+  return client::line(j);
+}
+
+TEST(GaitctlExe, StatusJsonAndText) {
+  client::StatusInfo st;
+  st.release = "0.4.0";
+  st.time_unix_s = kT0;
+  st.devices = {a_device()};
+  {
+    ScriptedServer srv({L(client::version("0.4.0"))}, {L(client::status(st))});
+    const ExeRun r = gaitctl("--socket " + srv.path() + " --json status");
+    EXPECT_EQ(r.rc, 0) << r.err;
+    EXPECT_EQ(r.out, L(client::status(st)));
+    EXPECT_EQ(srv.request(), "?STATUS;");
+  }
+  {
+    ScriptedServer srv({L(client::version("0.4.0"))}, {L(client::status(st))});
+    const ExeRun r = gaitctl("status --utc --socket " + srv.path());  // options after it too
+    EXPECT_EQ(r.rc, 0) << r.err;
+    EXPECT_EQ(r.out, status_text(client::status(st), kUtc));
+  }
+}
+
+TEST(GaitctlExe, WatchStopsAfterNDataObjects) {
+  client::WatchState w;
+  w.enable = true;
+  w.attitude = true;
+  w.rate_hz = 5;
+  w.device = "left_foot";
+  ScriptedServer srv({L(client::version("0.4.0"))},
+                     {L(client::devices({a_device()})), L(client::watch(w)), L(a_stride(1)),
+                      L(an_att()), L(a_stride(2)), L(a_stride(3))});
+  const ExeRun r = gaitctl("--socket " + srv.path() +
+                           " -n 3 --utc watch --device left_foot --attitude --rate 5");
+  EXPECT_EQ(r.rc, 0) << r.err;
+  EXPECT_EQ(srv.request(),
+            R"(?WATCH={"enable":true,"attitude":true,"rate":5.0,"device":"left_foot"};)");
+  EXPECT_EQ(r.out, "# gaitd 0.4.0, protocol 1.0\n" + device_line(client::device(a_device())) +
+                       watch_text(client::watch(w)) + stride_header(kUtc) +
+                       stride_row(a_stride(1), kUtc) + att_row(an_att(), kUtc) +
+                       stride_row(a_stride(2), kUtc));
+}
+
+TEST(GaitctlExe, WatchEndsOnShutdownOrTimeLimit) {
+  {
+    ScriptedServer srv({L(client::version("0.4.0"))},
+                       {L(a_stride()), L(client::shutdown("gaitd stopping (SIGTERM)"))});
+    const ExeRun r = gaitctl("--socket " + srv.path() + " --json watch");
+    EXPECT_EQ(r.rc, 0) << r.err;
+    EXPECT_EQ(r.out, L(client::version("0.4.0")) + L(a_stride()) +
+                         L(client::shutdown("gaitd stopping (SIGTERM)")));
+  }
+  {
+    ScriptedServer srv({L(client::version("0.4.0"))}, {}, 1000);
+    const auto t0 = std::chrono::steady_clock::now();
+    // rc 0: -x, not the server closing 1 s after the request (that would be rc 1).
+    const ExeRun r = gaitctl("--socket " + srv.path() + " -x 0.3 watch");
+    const auto dt = std::chrono::steady_clock::now() - t0;
+    EXPECT_EQ(r.rc, 0) << r.err;
+    EXPECT_GE(dt, std::chrono::milliseconds(300));
+  }
+  {
+    ScriptedServer srv({L(client::version("0.4.0"))}, {});  // closes without SHUTDOWN
+    const ExeRun r = gaitctl("--socket " + srv.path() + " watch");
+    EXPECT_EQ(r.rc, 1);
+    EXPECT_EQ(r.err, "gaitctl: gaitd closed the connection\n");
+  }
+}
+
+TEST(GaitctlExe, ErrorsAndExitStatus) {
+  {
+    ScriptedServer srv({L(client::version("0.4.0"))},
+                       {L(client::error("?STRIDES: \"device\" names no sensor"))});
+    const ExeRun r = gaitctl("--socket " + srv.path() + " strides --since 5 --limit 7 --device x");
+    EXPECT_EQ(r.rc, 1);
+    EXPECT_EQ(r.err, "gaitctl: gaitd: ?STRIDES: \"device\" names no sensor\n");
+    EXPECT_EQ(srv.request(), R"(?STRIDES={"device":"x","since":5,"limit":7};)");
+  }
+  const ExeRun refused = gaitctl("--socket /nonexistent-gaitctl-dir/g.sock devices");
+  EXPECT_EQ(refused.rc, 1);
+  EXPECT_EQ(refused.err,
+            "gaitctl: cannot connect to /nonexistent-gaitctl-dir/g.sock: No such file or "
+            "directory (is gaitd running?)\n");
+  EXPECT_EQ(gaitctl("").rc, 2);
+  EXPECT_EQ(gaitctl("frobnicate").rc, 2);
+  EXPECT_EQ(gaitctl("strides --limit 1001").rc, 2);
+  EXPECT_EQ(gaitctl("watch --rate 0").rc, 2);
+  const ExeRun help = gaitctl("--help");
+  EXPECT_EQ(help.rc, 0);
+  EXPECT_NE(help.out.find("Examples:"), std::string::npos);
+  const ExeRun via_env = [] {  // GAITD_SOCKET from the environment
+    ScriptedServer srv({L(client::version("0.4.0"))}, {});
+    ::setenv("GAITD_SOCKET", srv.path().c_str(), 1);
+    ExeRun r = gaitctl("version");
+    ::unsetenv("GAITD_SOCKET");
+    return r;
+  }();
+  EXPECT_EQ(via_env.rc, 0) << via_env.err;
+  EXPECT_EQ(via_env.out, "gaitd 0.4.0, protocol 1.0\n");
+}
+
+}  // namespace
+}  // namespace gaitd::ctl
