@@ -9,6 +9,9 @@
 #
 # user-mode-linux, kmod, can-utils and iproute2 run the SocketCAN tests on a virtual CAN bus
 # inside a User-Mode Linux guest when the host kernel has no CAN (tests/vcan/).
+#
+# systemd provides systemd-analyze, which checks the unit files (tests/daemon/units.cmake);
+# sqlite3 and socat are the tools the docs use to look into the store and talk to the socket.
 set -eu
 
 PACKAGES="
@@ -18,6 +21,7 @@ PACKAGES="
   libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   nlohmann-json3-dev libcli11-dev libtomlplusplus-dev
+  libsqlite3-dev sqlite3 libsystemd-dev systemd socat
   user-mode-linux kmod can-utils iproute2
   python3 python3-numpy python3-matplotlib
 "

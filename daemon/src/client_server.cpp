@@ -228,7 +228,8 @@ void ClientServer::open_listener() {
           fmt::format("{}: group {}: {}", path, settings_.group, errno_text(rc)));
     if (found == nullptr)
       throw std::runtime_error(fmt::format("{}: unknown group {}", path, settings_.group));
-    if (::chown(path.c_str(), static_cast<uid_t>(-1), gr.gr_gid) != 0)
+    // The daemon's own group needs no chown (which the service's system-call filter refuses).
+    if (gr.gr_gid != ::getegid() && ::chown(path.c_str(), static_cast<uid_t>(-1), gr.gr_gid) != 0)
       throw std::runtime_error(
           fmt::format("{}: chown to group {}: {}", path, settings_.group, errno_text(errno)));
   }

@@ -25,11 +25,19 @@ namespace gaitd::testing {
 // on destruction if still running.
 class Child {
  public:
-  explicit Child(std::vector<std::string> args, const std::string& stdout_file = {}) {
+  // stderr_file: the same file as stdout_file shares it (both appended in order).
+  explicit Child(std::vector<std::string> args, const std::string& stdout_file = {},
+                 const std::string& stderr_file = {}) {
     posix_spawn_file_actions_t fa;
     posix_spawn_file_actions_init(&fa);
     if (!stdout_file.empty()) {
       posix_spawn_file_actions_addopen(&fa, 1, stdout_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                       0644);
+    }
+    if (!stderr_file.empty() && stderr_file == stdout_file) {
+      posix_spawn_file_actions_adddup2(&fa, 1, 2);
+    } else if (!stderr_file.empty()) {
+      posix_spawn_file_actions_addopen(&fa, 2, stderr_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
                                        0644);
     }
     std::vector<char*> argv;

@@ -1,0 +1,848 @@
+#include "daemon.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+#include <csignal>
+#include <fstream>
+#include <iterator>
+#include <stdexcept>
+
+#include "gaitd/drivers/can_source.hpp"
+#include "gaitd/drivers/sim_source.hpp"
+#include "gaitd/proto/calibration_file.hpp"
+
+namespace gaitd::daemon {
+
+namespace client = proto::client;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double unix_now() {
+  return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+constexpr auto kTick = std::chrono::milliseconds(100);  // state checks, flushes
+constexpr auto kStatusEvery = std::chrono::seconds(5);  // systemd STATUS= lines
+
+}  // namespace
+
+// One configured sensor: what follows its transport.
+struct Daemon::Sensor {
+  SensorConfig cfg;
+  std::size_t index = 0;  // in sensors_
+  est::Calibrator calibrator;
+  est::StrideEstimator estimator;
+  std::string calibration_file;  // "" when none (a unit conversion or the built-in table)
+  std::size_t slot = 0;          // sources_[slot] feeds it
+  std::string driver;
+  drivers::LinkState link = drivers::LinkState::kOpening;
+  std::string detail;
+  client::DeviceState state = client::DeviceState::kReconnecting;
+  bool have_sample = false;
+  Clock::time_point last_sample{};
+  bool ended = false;
+  std::uint64_t samples = 0;
+  std::uint64_t next_index = 0;
+  std::optional<double> temp_c;
+  bool temp_out_of_range_now = false;
+  std::optional<std::string> latest_stride;  // the JSON object, for ?POLL
+  std::unique_ptr<Recorder> recorder;
+
+  Sensor(SensorConfig c, const est::EstimatorSettings& es, est::CalibrationTable table)
+      : cfg(std::move(c)), calibrator(std::move(table)), estimator(es) {}
+};
+
+// One transport: a bus with several sensors, or one sensor's line, replay or simulation.
+struct Daemon::SourceSlot {
+  std::unique_ptr<drivers::SampleSource> source;
+  std::vector<std::size_t> sensors;  // channel → index in sensors_
+};
+
+Daemon::Daemon(boost::asio::io_context& io, DaemonOptions options, Config config)
+    : io_(io),
+      options_(std::move(options)),
+      config_(std::move(config)),
+      notifier_(io),
+      store_(config_.store_path),
+      signals_(io, SIGINT, SIGTERM, SIGHUP),
+      timer_(io) {
+  ClientServerSettings ss;
+  ss.path = config_.socket_path;
+  ss.mode = config_.socket_mode;
+  ss.group = config_.socket_group;
+  ss.adopt_fd = options_.listen_fd;
+  ss.max_line_bytes = client::kMaxRequestBytes;
+  ss.max_clients = config_.max_clients;
+  ss.queue_bytes = config_.client_queue_bytes;
+  ss.hard_queue_bytes = std::max<std::size_t>(4 * config_.client_queue_bytes, 1 << 20);
+  ss.drop_limit = config_.client_drop_limit;
+  ss.dropped_line = [](std::uint64_t lines, std::uint64_t total) {
+    return client::line(client::dropped(lines, total));
+  };
+  ss.refusal_line = client::line(
+      client::error("too many clients (limit " + std::to_string(config_.max_clients) + ")"));
+  ClientServer::Handlers h;
+  h.on_connect = [this](ClientServer::ClientId id) { on_connect(id); };
+  h.on_line = [this](ClientServer::ClientId id, std::string_view l, LineStatus st) {
+    on_line(id, l, st);
+  };
+  h.on_disconnect = [this](ClientServer::ClientId id, std::string_view why) {
+    on_disconnect(id, why);
+  };
+  server_ = std::make_unique<ClientServer>(io_, ss, std::move(h));
+  build_sensors();
+}
+
+Daemon::~Daemon() = default;
+
+// The sensors and their sources, from config_. CAN sensors on one interface share a source
+// (two feet on one bus), as do sensors replayed from one candump log.
+void Daemon::build_sensors() {
+  sensors_.clear();
+  sources_.clear();
+  std::map<std::string, std::size_t> shared;  // "can:can0" or "candump:file" → slot
+  std::map<std::size_t, std::vector<drivers::CanSensorSpec>> can_specs;
+  for (const SensorConfig& c : config_.sensors) {
+    // The calibration: the file, else what the transport's units need.
+    est::CalibrationTable table;
+    std::string cal_file;
+    std::optional<drivers::SimSourceSettings> sim;
+    if (c.transport == Transport::kSim) {
+      drivers::SimSourceSettings ss;
+      ss.unit.name = c.name;
+      ss.unit.node = c.node < 0 ? 0 : c.node;
+      ss.unit.trajectory.rate_hz = c.rate_hz;
+      ss.unit.trajectory.stride_length_m = c.sim.stride_length_m;
+      ss.unit.trajectory.stride_time_s = c.sim.stride_time_s;
+      ss.unit.trajectory.heading_change_rad = c.sim.heading_change_deg * est::kDegToRad;
+      ss.unit.trajectory.phase_offset_s = c.sim.phase_offset_s;
+      ss.unit.trajectory.duration_s = c.sim.duration_s > 0.0 ? c.sim.duration_s : 60.0;
+      ss.unit.quality = c.sim.quality;
+      ss.unit.temp_c = c.sim.temp_c;
+      ss.unit.seed = c.sim.seed;
+      ss.endless = c.sim.duration_s <= 0.0;
+      ss.speed = c.speed > 0.0 ? c.speed : 1.0;
+      sim = ss;
+    }
+    if (c.calibration_table) {
+      table = *c.calibration_table;
+      cal_file = c.calibration;
+    } else if (c.transport == Transport::kReplay && c.format != "candump") {
+      table = est::CalibrationTable::unit_conversion(c.gyro_raw_per_radps, c.accel_raw_per_mps2);
+    } else if ((c.transport == Transport::kUart && c.protocol == "native") ||
+               ((c.transport == Transport::kCan ||
+                 (c.transport == Transport::kReplay && c.format == "candump")) &&
+                c.mapping.empty())) {
+      throw proto::ConfigError(config_.source, c.line,
+                               "sensor " + c.name +
+                                   ": the native protocol carries raw counts: a calibration "
+                                   "file is needed (calibration = \"...\")");
+    }
+    auto sensor = std::make_unique<Sensor>(c, config_.estimator_for(c), table);
+    sensor->index = sensors_.size();
+    sensor->calibration_file = cal_file;
+    Sensor& s = *sensor;
+    sensors_.push_back(std::move(sensor));
+    const std::size_t si = s.index;
+
+    auto sample_to = [this](std::size_t slot) {
+      return [this, slot](std::size_t channel, const est::RawSample& raw) {
+        const auto& list = sources_[slot]->sensors;
+        if (channel < list.size())
+          on_sample(*sensors_[list[channel]], raw);
+      };
+    };
+    auto state_to = [this](std::size_t slot) {
+      return [this, slot](drivers::LinkState st, const std::string& detail) {
+        for (std::size_t i : sources_[slot]->sensors)
+          on_link(*sensors_[i], st, detail);
+      };
+    };
+    auto done_to = [this](std::size_t slot) {
+      return [this, slot](std::exception_ptr e) { on_source_done(slot, e); };
+    };
+
+    std::string key;
+    if (c.transport == Transport::kCan)
+      key = "can:" + c.interface;
+    else if (c.transport == Transport::kReplay && c.format == "candump")
+      key = "candump:" + c.file;
+    if (!key.empty()) {
+      auto it = shared.find(key);
+      if (it == shared.end()) {
+        it = shared.emplace(key, sources_.size()).first;
+        sources_.push_back(std::make_unique<SourceSlot>());
+      }
+      s.slot = it->second;
+      sources_[s.slot]->sensors.push_back(si);
+      drivers::CanSensorSpec spec{c.name, c.node, c.mapping};
+      can_specs[s.slot].push_back(spec);
+      s.driver = c.mapping.empty() ? "native CAN v1 node " + std::to_string(c.node)
+                                   : "DBC mapping " + c.mapping;
+      continue;  // the bus source is made once all its sensors are known
+    }
+    s.slot = sources_.size();
+    sources_.push_back(std::make_unique<SourceSlot>());
+    SourceSlot& slot = *sources_.back();
+    slot.sensors.push_back(si);
+    switch (c.transport) {
+      case Transport::kUart: {
+        drivers::SerialSettings ser;
+        ser.device = c.device;
+        ser.baud = c.baud;
+        slot.source = drivers::make_serial_source(
+            io_, ser,
+            c.protocol == "xbus" ? drivers::UartProtocol::kXbus : drivers::UartProtocol::kNative,
+            sample_to(s.slot), state_to(s.slot));
+        break;
+      }
+      case Transport::kReplay: {
+        drivers::ReplaySettings rs;
+        rs.speed = c.speed;
+        slot.source = drivers::make_csv_replay_source(io_, c.file, drivers::CsvReaderSettings{}, rs,
+                                                      sample_to(s.slot), done_to(s.slot));
+        break;
+      }
+      case Transport::kSim: {
+        auto src =
+            std::make_unique<drivers::SimSource>(io_, *sim, sample_to(s.slot), done_to(s.slot));
+        if (!c.calibration_table) {
+          s.calibrator = est::Calibrator(src->unit().counts_table(c.sim.calibration_temps_c));
+          s.calibration_file.clear();
+        }
+        slot.source = std::move(src);
+        break;
+      }
+      case Transport::kCan:
+        break;  // above
+    }
+    s.driver = slot.source->describe();
+  }
+  // The shared sources.
+  for (auto& [slot, specs] : can_specs) {
+    SourceSlot& sl = *sources_[slot];
+    const SensorConfig& first = sensors_[sl.sensors.front()]->cfg;
+    auto deliver = [this, slot](std::size_t channel, const est::RawSample& raw) {
+      const auto& list = sources_[slot]->sensors;
+      if (channel < list.size())
+        on_sample(*sensors_[list[channel]], raw);
+    };
+    try {
+      if (first.transport == Transport::kCan) {
+        drivers::SocketCanSettings cs;
+        cs.interface = first.interface;
+        cs.fd = first.fd;
+        sl.source = drivers::make_socketcan_source(
+            io_, cs, specs, deliver,
+            [this, slot](drivers::LinkState st, const std::string& detail) {
+              for (std::size_t i : sources_[slot]->sensors)
+                on_link(*sensors_[i], st, detail);
+            });
+      } else {
+        drivers::ReplaySettings rs;
+        rs.speed = first.speed;
+        sl.source = drivers::make_candump_replay_source(
+            io_, first.file, rs, specs, deliver,
+            [this, slot](std::exception_ptr e) { on_source_done(slot, e); });
+      }
+    } catch (const proto::ConfigError&) {
+      throw;
+    } catch (const std::exception& e) {
+      throw proto::ConfigError(config_.source, first.line,
+                               "sensor " + first.name + ": " + e.what());
+    }
+  }
+  // Stride indices continue from the store; recordings start.
+  for (auto& sp : sensors_) {
+    Sensor& s = *sp;
+    s.next_index = store_.next_stride_index(s.cfg.name);
+    if (s.driver.empty() || s.cfg.transport == Transport::kCan ||
+        (s.cfg.transport == Transport::kReplay && s.cfg.format == "candump")) {
+      const std::string bus = sources_[s.slot]->source->describe();
+      s.driver = s.driver + " on " + bus;
+    }
+  }
+}
+
+void Daemon::start_sensors() {
+  const double now = unix_now();
+  for (auto& sp : sensors_) {
+    Sensor& s = *sp;
+    if (!s.cfg.record)
+      continue;
+    const std::string stamp = client::iso_time(now).substr(0, 19);
+    std::string name =
+        "session" + std::to_string(session_) + "-" + s.cfg.name + "-" + stamp + ".csv";
+    for (char& ch : name) {
+      if (ch == ':')
+        ch = '-';
+    }
+    std::vector<std::string> comments{
+        "gaitd " + std::string(kRelease) + " raw recording of sensor " + s.cfg.name + ", session " +
+            std::to_string(session_) + ", started " + client::iso_time(now),
+        "driver: " + s.driver,
+        "values in the sensor's own units, before calibration",
+    };
+    if (!s.calibration_file.empty()) {
+      comments.push_back("analyse: gaitd-offline --input THIS_FILE --calibration " +
+                         s.calibration_file);
+    }
+    try {
+      const std::filesystem::path file = std::filesystem::path(config_.record_dir) / name;
+      if (s.calibration_file.empty()) {
+        // The table in use (the simulator's, or a unit conversion) goes alongside.
+        std::filesystem::path cal = file;
+        cal.replace_extension(".calibration.json");
+        std::filesystem::create_directories(cal.parent_path());
+        proto::CalibrationMeta meta;
+        meta.sensor = s.cfg.name;
+        meta.description = "written by gaitd: the table in use for this recording";
+        proto::save_calibration_file(cal, s.calibrator.table(), meta);
+        comments.push_back("analyse: gaitd-offline --input THIS_FILE --calibration " +
+                           cal.string());
+      }
+      s.recorder = std::make_unique<Recorder>(file, comments);
+      spdlog::info("{}: recording raw samples to {}", s.cfg.name, file.string());
+    } catch (const std::exception& e) {
+      spdlog::error("{}: no raw recording: {}", s.cfg.name, e.what());
+    }
+  }
+  for (auto& slot : sources_) {
+    if (slot->source)
+      slot->source->start();
+  }
+  for (auto& sp : sensors_) {
+    spdlog::info("{}: {} ({}), {} Hz{}", sp->cfg.name, to_string(sp->cfg.transport), sp->driver,
+                 sp->cfg.rate_hz,
+                 sp->calibration_file.empty() ? "" : ", calibration " + sp->calibration_file);
+  }
+}
+
+void Daemon::stop_sensors() {
+  for (auto& slot : sources_) {
+    if (slot->source)
+      slot->source->stop();
+  }
+  // The samples the detectors still hold: a stride completed by them is kept.
+  for (auto& sp : sensors_) {
+    const auto out = sp->estimator.finish();
+    for (const est::StrideResult& r : out.strides)
+      on_stride(*sp, r);
+    if (sp->recorder)
+      sp->recorder->flush();
+  }
+}
+
+void Daemon::start() {
+  started_ = Clock::now();
+  started_unix_s_ = unix_now();
+  std::string config_text;
+  {
+    std::ifstream in(options_.config_path);
+    config_text.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  session_ = store_.begin_session(started_unix_s_, kRelease, config_.source, config_text);
+  server_->start();
+  start_sensors();
+  signals_.async_wait([this](const boost::system::error_code& ec, int sig) {
+    if (ec)
+      return;
+    if (sig == SIGHUP) {
+      reload();
+      return;
+    }
+    stop(sig == SIGTERM ? "SIGTERM" : "SIGINT");
+  });
+  last_status_ = Clock::now();
+  timer_.expires_after(kTick);
+  timer_.async_wait([this](const boost::system::error_code& ec) {
+    if (!ec)
+      tick();
+  });
+  spdlog::info("gaitd {} serving on {} (session {}, store {}, {} sensor{})", kRelease,
+               server_->path(), session_, config_.store_path, sensors_.size(),
+               sensors_.size() == 1 ? "" : "s");
+  notifier_.ready(summary());
+  notifier_.start_watchdog();
+}
+
+void Daemon::stop(const std::string& why) {
+  if (stopping_)
+    return;
+  stopping_ = true;
+  spdlog::info("stopping ({})", why);
+  notifier_.stopping("stopping (" + why + ")");
+  signals_.cancel();
+  timer_.cancel();
+  notifier_.stop_watchdog();
+  stop_sensors();
+  sources_.clear();
+  try {
+    store_.end_session(session_, unix_now());
+  } catch (const StoreError& e) {
+    spdlog::error("{}", e.what());
+  }
+  server_->stop(client::line(client::shutdown("gaitd stopping (" + why + ")")));
+}
+
+void Daemon::reload() {
+  // Re-arm first: a second SIGHUP during the reload is handled after it.
+  signals_.async_wait([this](const boost::system::error_code& ec, int sig) {
+    if (ec)
+      return;
+    if (sig == SIGHUP) {
+      reload();
+      return;
+    }
+    stop(sig == SIGTERM ? "SIGTERM" : "SIGINT");
+  });
+  notifier_.reloading();
+  spdlog::info("SIGHUP: reading {} again", options_.config_path);
+  Config next;
+  try {
+    next = load_config(options_.config_path);
+  } catch (const proto::FileError& e) {
+    spdlog::error("reload failed, keeping the running configuration: {}", e.what());
+    notifier_.ready(summary());
+    return;
+  }
+  if (next.socket_path != config_.socket_path || next.store_path != config_.store_path)
+    spdlog::warn("reload: the socket and the store stay as they are until a restart");
+  next.socket_path = config_.socket_path;
+  next.store_path = config_.store_path;
+  stop_sensors();
+  Config old = std::move(config_);
+  config_ = std::move(next);
+  try {
+    sources_.clear();
+    build_sensors();
+  } catch (const std::exception& e) {
+    spdlog::error("reload failed, going back to the running configuration: {}", e.what());
+    config_ = std::move(old);
+    sources_.clear();
+    build_sensors();
+  }
+  if (auto lvl = spdlog::level::from_str(config_.log_level); true)
+    spdlog::set_level(lvl);
+  start_sensors();
+  // Clients are told the new list of devices.
+  const std::string devs = client::line(client::devices([this] {
+    std::vector<client::DeviceInfo> v;
+    for (auto& s : sensors_)
+      v.push_back(device_info(*s));
+    return v;
+  }()));
+  server_->broadcast(devs, Priority::kStream, [this](ClientServer::ClientId id) {
+    auto it = clients_.find(id);
+    return it != clients_.end() && it->second.watch.enable;
+  });
+  update_watchers();
+  spdlog::info("reloaded: {} sensor{}", sensors_.size(), sensors_.size() == 1 ? "" : "s");
+  notifier_.ready(summary());
+}
+
+// --- the pipeline -------------------------------------------------------------------------
+
+void Daemon::on_sample(Sensor& s, const est::RawSample& raw) {
+  if (stopping_)
+    return;
+  ++s.samples;
+  s.have_sample = true;
+  s.last_sample = Clock::now();
+  if (raw.has_temp)
+    s.temp_c = raw.temp_c;
+  if (s.recorder)
+    s.recorder->write(raw);
+  est::ImuSample cal = s.calibrator.apply(raw);
+  s.temp_out_of_range_now = (cal.flags & est::kTempOutOfRange) != 0;
+  if (!s.cfg.mounting.isIdentity()) {
+    cal.omega_b = s.cfg.mounting * cal.omega_b;
+    cal.f_b = s.cfg.mounting * cal.f_b;
+  }
+  const auto out = s.estimator.feed(cal);
+  for (const est::StrideResult& r : out.strides)
+    on_stride(s, r);
+  if (attitude_watchers_ > 0)
+    send_attitude(s);
+  if (s.state != client::DeviceState::kStreaming)
+    update_state(s, s.last_sample);
+}
+
+// Persist, then announce: a client never sees a stride that a crash could lose.
+void Daemon::on_stride(Sensor& s, const est::StrideResult& r) {
+  client::StrideRecord rec;
+  rec.device = s.cfg.name;
+  rec.index = s.next_index;
+  rec.session = session_;
+  rec.time_unix_s = unix_now();
+  rec.result = r;
+  const client::Json j = client::stride(rec);
+  std::string text = client::line(j);
+  StoredStride st;
+  st.device = rec.device;
+  st.index = rec.index;
+  st.session = session_;
+  st.time_unix_s = rec.time_unix_s;
+  st.t_start_s = r.t_start_s;
+  st.t_end_s = r.t_end_s;
+  st.length_m = r.length_m;
+  st.valid = r.valid();
+  if (!st.valid)
+    st.reason = est::stride_reason_string(r.reasons);
+  st.json = text.substr(0, text.size() - 1);
+  try {
+    store_.add_stride(st);
+  } catch (const StoreError& e) {
+    // Not announced: what a client is told must be in the store.
+    if (store_errors_++ % 100 == 0)
+      spdlog::error("{}: stride {} not stored, not announced ({} so far): {}", s.cfg.name,
+                    rec.index, store_errors_, e.what());
+    return;
+  }
+  ++s.next_index;
+  s.latest_stride = st.json;
+  if (s.recorder)
+    s.recorder->flush();
+  const std::string& name = s.cfg.name;
+  server_->broadcast(text, Priority::kStream, [this, &name](ClientServer::ClientId id) {
+    auto it = clients_.find(id);
+    if (it == clients_.end())
+      return false;
+    const client::WatchState& w = it->second.watch;
+    return w.enable && w.strides && (!w.device || *w.device == name);
+  });
+}
+
+void Daemon::send_attitude(Sensor& s) {
+  const auto& live = s.estimator.live_attitude();
+  if (!live.known)
+    return;
+  std::optional<std::string> text;
+  for (auto& [id, c] : clients_) {
+    const client::WatchState& w = c.watch;
+    if (!w.enable || !w.attitude || (w.device && *w.device != s.cfg.name))
+      continue;
+    const double rate = std::min({w.rate_hz, s.cfg.rate_hz, config_.watch_rate_max_hz});
+    auto it = c.last_att_t.find(s.index);
+    if (it != c.last_att_t.end() && live.t_s - it->second < 1.0 / rate - 0.25 / s.cfg.rate_hz &&
+        live.t_s >= it->second)
+      continue;
+    if (!text) {
+      client::AttRecord a;
+      a.device = s.cfg.name;
+      a.time_unix_s = unix_now();
+      a.t_s = live.t_s;
+      a.att = live.att;
+      a.aligned = s.estimator.aligned();
+      a.moving = live.moving;
+      text = client::line(client::att(a));
+    }
+    c.last_att_t[s.index] = live.t_s;
+    server_->send(id, *text, Priority::kStream);
+  }
+}
+
+void Daemon::on_link(Sensor& s, drivers::LinkState state, const std::string& detail) {
+  if (state != s.link) {
+    if (state == drivers::LinkState::kUp)
+      spdlog::info("{}: {} up", s.cfg.name, s.driver);
+    else if (state == drivers::LinkState::kDown || state == drivers::LinkState::kAbsent)
+      spdlog::warn("{}: {}: {}", s.cfg.name, drivers::to_string(state), detail);
+  }
+  s.link = state;
+  s.detail = detail;
+  update_state(s, Clock::now());
+}
+
+void Daemon::on_source_done(std::size_t slot, std::exception_ptr e) {
+  std::string why = "end of the replay";
+  if (e) {
+    try {
+      std::rethrow_exception(e);
+    } catch (const std::exception& x) {
+      why = x.what();
+    }
+  }
+  for (std::size_t i : sources_[slot]->sensors) {
+    Sensor& s = *sensors_[i];
+    if (e)
+      spdlog::error("{}: {}", s.cfg.name, why);
+    else
+      spdlog::info("{}: {} ({} samples)", s.cfg.name, why, s.samples);
+    // The samples the detector still holds.
+    const auto out = s.estimator.finish();
+    for (const est::StrideResult& r : out.strides)
+      on_stride(s, r);
+    s.ended = true;
+    s.detail = why;
+    if (s.recorder)
+      s.recorder->flush();
+    update_state(s, Clock::now());
+  }
+}
+
+void Daemon::update_state(Sensor& s, Clock::time_point now) {
+  using client::DeviceState;
+  DeviceState st;
+  const drivers::LinkState link =
+      sources_[s.slot]->source ? sources_[s.slot]->source->state() : drivers::LinkState::kDown;
+  if (s.ended) {
+    st = DeviceState::kEnded;
+  } else if (link != drivers::LinkState::kUp && s.cfg.transport != Transport::kReplay &&
+             s.cfg.transport != Transport::kSim) {
+    st = DeviceState::kReconnecting;
+  } else if (s.have_sample &&
+             now - s.last_sample <= std::chrono::duration<double>(config_.stale_after_s)) {
+    st = DeviceState::kStreaming;
+  } else {
+    st = s.have_sample ? DeviceState::kStale : DeviceState::kReconnecting;
+    if (link == drivers::LinkState::kUp && !s.have_sample)
+      st = DeviceState::kStale;
+  }
+  if (st == s.state)
+    return;
+  spdlog::info("{}: {} -> {}", s.cfg.name, client::to_string(s.state), client::to_string(st));
+  s.state = st;
+  const std::string text = client::line(client::device(device_info(s)));
+  server_->broadcast(text, Priority::kStream, [this](ClientServer::ClientId id) {
+    auto it = clients_.find(id);
+    return it != clients_.end() && it->second.watch.enable;
+  });
+}
+
+void Daemon::tick() {
+  const auto now = Clock::now();
+  for (auto& s : sensors_) {
+    update_state(*s, now);
+    if (s->recorder)
+      s->recorder->flush();
+  }
+  if (now - last_status_ >= kStatusEvery) {
+    last_status_ = now;
+    notifier_.status(summary());
+  }
+  timer_.expires_at(timer_.expiry() + kTick);
+  timer_.async_wait([this](const boost::system::error_code& ec) {
+    if (!ec)
+      tick();
+  });
+}
+
+std::string Daemon::summary() const {
+  std::size_t streaming = 0;
+  std::uint64_t strides = 0;
+  for (const auto& s : sensors_) {
+    streaming += s->state == client::DeviceState::kStreaming ? 1 : 0;
+    strides += s->estimator.counters().strides;
+  }
+  return std::to_string(streaming) + "/" + std::to_string(sensors_.size()) +
+         " sensors streaming, " + std::to_string(strides) + " strides this session, " +
+         std::to_string(server_->client_count()) + " clients";
+}
+
+client::DeviceInfo Daemon::device_info(const Sensor& s) const {
+  client::DeviceInfo d;
+  d.name = s.cfg.name;
+  d.transport = std::string(to_string(s.cfg.transport));
+  switch (s.cfg.transport) {
+    case Transport::kCan:
+      d.path = s.cfg.interface;
+      break;
+    case Transport::kUart:
+      d.path = s.cfg.device;
+      break;
+    case Transport::kReplay:
+      d.path = s.cfg.file;
+      break;
+    case Transport::kSim:
+      break;
+  }
+  d.driver = s.driver;
+  d.state = s.state;
+  d.detail = s.detail;
+  d.rate_hz = s.cfg.rate_hz;
+  d.calibration = s.calibration_file;
+  d.cal_min_c = s.calibrator.table().min_temp_c();
+  d.cal_max_c = s.calibrator.table().max_temp_c();
+  d.temp_c = s.temp_c;
+  d.temp_out_of_range_now = s.temp_out_of_range_now;
+  d.aligned = s.estimator.aligned();
+  const drivers::SourceCounters sc =
+      sources_[s.slot]->source ? sources_[s.slot]->source->counters() : drivers::SourceCounters{};
+  const est::EstimatorCounters& ec = s.estimator.counters();
+  client::DeviceCounters& k = d.counters;
+  k.frames = sc.frames;  // for a CAN bus: the bus's, shared by its sensors
+  k.samples = s.samples;
+  k.decode_errors = sc.decode_errors;
+  k.drops = sc.drops;
+  k.bus_errors = sc.bus_errors;
+  k.counter_gaps = ec.counter_gaps;
+  k.reopens = sc.reopens;
+  k.strides = ec.strides;
+  k.invalid_strides = ec.invalid_strides;
+  k.saturated = ec.saturated;
+  k.non_finite = ec.non_finite;
+  k.time_backwards = ec.time_backwards;
+  k.time_jumps = ec.time_jumps;
+  k.temp_out_of_range = ec.temp_out_of_range;
+  k.temp_unknown = ec.temp_unknown;
+  k.missing_channel = ec.missing_channel;
+  k.too_long = ec.too_long;
+  k.ignored_motions = ec.ignored_motions;
+  return d;
+}
+
+client::StatusInfo Daemon::status_info() const {
+  client::StatusInfo st;
+  st.release = kRelease;
+  st.time_unix_s = unix_now();
+  st.uptime_s = std::chrono::duration<double>(Clock::now() - started_).count();
+  st.clients = server_->client_count();
+  st.session = session_;
+  st.store = config_.store_path;
+  st.strides_stored = store_.stride_count();
+  for (const auto& s : sensors_)
+    st.devices.push_back(device_info(*s));
+  return st;
+}
+
+// --- clients ------------------------------------------------------------------------------
+
+void Daemon::on_connect(ClientServer::ClientId id) {
+  clients_[id] = ClientState{};
+  server_->send(id, client::line(client::version(kRelease)), Priority::kReply);
+}
+
+void Daemon::on_disconnect(ClientServer::ClientId id, std::string_view) {
+  clients_.erase(id);
+  update_watchers();
+}
+
+void Daemon::reply(ClientServer::ClientId id, const client::Json& j) {
+  server_->send(id, client::line(j), Priority::kReply);
+}
+
+void Daemon::on_line(ClientServer::ClientId id, std::string_view line, LineStatus status) {
+  if (status == LineStatus::kTooLong) {
+    spdlog::warn("client {}: request longer than {} bytes refused", id, client::kMaxRequestBytes);
+    reply(id, client::error("request too long (limit " + std::to_string(client::kMaxRequestBytes) +
+                            " bytes)"));
+    return;
+  }
+  for (const auto& cmd : client::parse_request_line(line)) {
+    if (const auto* err = std::get_if<client::RequestError>(&cmd)) {
+      spdlog::debug("client {}: bad request: {}", id, err->message);
+      reply(id, client::error(err->message));
+      continue;
+    }
+    handle(id, std::get<client::Request>(cmd));
+    if (!server_->has_client(id))
+      return;
+  }
+}
+
+Daemon::Sensor* Daemon::find_sensor(const std::string& name) {
+  for (auto& s : sensors_) {
+    if (s->cfg.name == name)
+      return s.get();
+  }
+  return nullptr;
+}
+
+void Daemon::update_watchers() {
+  attitude_watchers_ = 0;
+  for (const auto& [id, c] : clients_)
+    attitude_watchers_ += c.watch.enable && c.watch.attitude ? 1 : 0;
+}
+
+void Daemon::handle(ClientServer::ClientId id, const client::Request& r) {
+  auto it = clients_.find(id);
+  if (it == clients_.end())
+    return;
+  ClientState& cs = it->second;
+  auto unknown_device = [this, id, &r](const std::string& name) {
+    reply(id, client::error("?" + std::string(client::command_name(r)) + ": no such device \"" +
+                            name + "\""));
+  };
+  std::visit(
+      [&](const auto& q) {
+        using T = std::decay_t<decltype(q)>;
+        if constexpr (std::is_same_v<T, client::VersionReq>) {
+          reply(id, client::version(kRelease));
+        } else if constexpr (std::is_same_v<T, client::WatchReq>) {
+          // "device": "" means every device again.
+          if (q.device && !q.device->empty() && find_sensor(*q.device) == nullptr) {
+            unknown_device(*q.device);
+            return;
+          }
+          const bool was = cs.watch.enable;
+          cs.watch = client::apply_watch(cs.watch, q);
+          cs.last_att_t.clear();
+          update_watchers();
+          if (cs.watch.enable && !was) {
+            std::vector<client::DeviceInfo> v;
+            for (auto& s : sensors_)
+              v.push_back(device_info(*s));
+            reply(id, client::devices(v));
+          }
+          reply(id, client::watch(cs.watch));
+        } else if constexpr (std::is_same_v<T, client::PollReq>) {
+          std::vector<client::Json> strides, atts;
+          std::size_t active = 0;
+          for (auto& s : sensors_) {
+            active += s->state == client::DeviceState::kStreaming ? 1 : 0;
+            if (s->latest_stride)
+              strides.push_back(client::Json::parse(*s->latest_stride, nullptr, false));
+            const auto& live = s->estimator.live_attitude();
+            if (live.known) {
+              client::AttRecord a;
+              a.device = s->cfg.name;
+              a.time_unix_s = unix_now();
+              a.t_s = live.t_s;
+              a.att = live.att;
+              a.aligned = s->estimator.aligned();
+              a.moving = live.moving;
+              atts.push_back(client::att(a));
+            }
+          }
+          reply(id, client::poll(unix_now(), active, std::move(strides), std::move(atts)));
+        } else if constexpr (std::is_same_v<T, client::DevicesReq>) {
+          std::vector<client::DeviceInfo> v;
+          for (auto& s : sensors_)
+            v.push_back(device_info(*s));
+          reply(id, client::devices(v));
+        } else if constexpr (std::is_same_v<T, client::DeviceReq>) {
+          if (!q.device) {
+            for (auto& s : sensors_)
+              reply(id, client::device(device_info(*s)));
+            return;
+          }
+          Sensor* s = find_sensor(*q.device);
+          if (s == nullptr) {
+            unknown_device(*q.device);
+            return;
+          }
+          reply(id, client::device(device_info(*s)));
+        } else if constexpr (std::is_same_v<T, client::StatusReq>) {
+          reply(id, client::status(status_info()));
+        } else if constexpr (std::is_same_v<T, client::StridesReq>) {
+          // History may name a sensor no longer configured: no check of the name.
+          bool more = false;
+          std::vector<client::Json> list;
+          try {
+            for (const StoredStride& st : store_.strides(q.device, q.since, q.limit, &more))
+              list.push_back(client::Json::parse(st.json, nullptr, false));
+          } catch (const StoreError& e) {
+            spdlog::error("{}", e.what());
+            reply(id, client::error("the store could not be read"));
+            return;
+          }
+          reply(id, client::strides_reply(q, std::move(list), more));
+        }
+      },
+      r);
+}
+
+}  // namespace gaitd::daemon

@@ -1,0 +1,107 @@
+// gaitd: one io_context; one pipeline per configured sensor (transport → decoder →
+// temperature-indexed calibration → mounting → estimator); every stride committed to the
+// store, then announced to the clients that watch it (proto/client-protocol.md); the state
+// of every sensor followed and pushed as DEVICE objects; systemd told through sd_notify.
+#pragma once
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/signal_set.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "client_server.hpp"
+#include "config.hpp"
+#include "gaitd/drivers/sample_source.hpp"
+#include "gaitd/estimator/calibration.hpp"
+#include "gaitd/estimator/stride_estimator.hpp"
+#include "gaitd/proto/client_protocol.hpp"
+#include "notify.hpp"
+#include "recorder.hpp"
+#include "store.hpp"
+
+namespace gaitd::daemon {
+
+inline constexpr const char* kRelease = GAITD_RELEASE;
+
+struct DaemonOptions {
+  std::string config_path;  // for SIGHUP: read again
+  int listen_fd = -1;       // a socket passed by systemd (sd_listen_fds), or -1
+};
+
+class Daemon {
+ public:
+  // Opens the store and the socket (throws StoreError / std::runtime_error naming what
+  // failed) and builds the sensors (throws proto::ConfigError for one that cannot be used).
+  Daemon(boost::asio::io_context& io, DaemonOptions options, Config config);
+  ~Daemon();
+
+  // Starts the sensors, the server, the timers and the signal handling; tells systemd READY.
+  void start();
+  // Stops cleanly: the sensors closed, the recordings flushed, the session ended in the
+  // store, clients sent SHUTDOWN; io.run() then returns once the last lines are written.
+  void stop(const std::string& why);
+  // SIGHUP: reads the configuration again; on success reopens the sensors with it (the
+  // socket and the store stay: changing them needs a restart). On error keeps running as is.
+  void reload();
+
+  std::int64_t session() const { return session_; }
+
+ private:
+  struct Sensor;
+  struct SourceSlot;
+  struct ClientState {
+    proto::client::WatchState watch;
+    std::map<std::size_t, double> last_att_t;  // per sensor: sensor time of the last ATT sent
+  };
+
+  void build_sensors();
+  void start_sensors();
+  void stop_sensors();
+  void on_sample(Sensor& s, const est::RawSample& raw);
+  void on_stride(Sensor& s, const est::StrideResult& r);
+  void send_attitude(Sensor& s);
+  void on_link(Sensor& s, drivers::LinkState state, const std::string& detail);
+  void on_source_done(std::size_t slot, std::exception_ptr e);
+  void tick();
+  void update_state(Sensor& s, std::chrono::steady_clock::time_point now);
+  proto::client::DeviceInfo device_info(const Sensor& s) const;
+  proto::client::StatusInfo status_info() const;
+  std::string summary() const;
+
+  void on_connect(ClientServer::ClientId id);
+  void on_line(ClientServer::ClientId id, std::string_view line, LineStatus status);
+  void on_disconnect(ClientServer::ClientId id, std::string_view reason);
+  void handle(ClientServer::ClientId id, const proto::client::Request& r);
+  void reply(ClientServer::ClientId id, const proto::client::Json& j);
+  void update_watchers();
+  Sensor* find_sensor(const std::string& name);
+
+  boost::asio::io_context& io_;
+  DaemonOptions options_;
+  Config config_;
+  Notifier notifier_;
+  Store store_;
+  std::unique_ptr<ClientServer> server_;
+  std::int64_t session_ = 0;
+  double started_unix_s_ = 0.0;
+  std::chrono::steady_clock::time_point started_;
+
+  std::vector<std::unique_ptr<Sensor>> sensors_;
+  std::vector<std::unique_ptr<SourceSlot>> sources_;
+  std::map<ClientServer::ClientId, ClientState> clients_;
+  std::size_t attitude_watchers_ = 0;
+  std::uint64_t store_errors_ = 0;
+
+  boost::asio::signal_set signals_;
+  boost::asio::steady_timer timer_;
+  std::chrono::steady_clock::time_point last_status_;
+  bool stopping_ = false;
+};
+
+}  // namespace gaitd::daemon

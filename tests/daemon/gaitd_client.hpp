@@ -1,0 +1,155 @@
+// Test helpers for the daemon's end-to-end tests: a client of gaitd's Unix socket (blocking
+// POSIX calls with time-outs), a gaitd child process with its own configuration, and a
+// temporary directory per test.
+#pragma once
+
+#include <poll.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <random>
+#include <stdexcept>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "sim_support.hpp"
+
+namespace gaitd::testing {
+
+using Json = nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+// A fresh directory under /tmp, removed at the end.
+class TempDir {
+ public:
+  TempDir() {
+    std::random_device rd;
+    path_ = std::filesystem::temp_directory_path() /
+            ("gaitd-test-" + std::to_string(getpid()) + "-" + std::to_string(rd()));
+    std::filesystem::create_directories(path_);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  const std::filesystem::path& path() const { return path_; }
+  std::string operator/(const std::string& name) const { return (path_ / name).string(); }
+
+ private:
+  std::filesystem::path path_;
+};
+
+inline void write_file(const std::string& path, const std::string& text) {
+  std::ofstream(path) << text;
+}
+
+// One connection to gaitd.
+class Client {
+ public:
+  // Connects, retrying for up to timeout (gaitd may still be starting).
+  explicit Client(const std::string& socket_path,
+                  std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
+    const auto end = Clock::now() + timeout;
+    while (true) {
+      fd_ = ::socket(AF_UNIX, SOCK_STREAM | SOCK_CLOEXEC, 0);
+      sockaddr_un a{};
+      a.sun_family = AF_UNIX;
+      std::strncpy(a.sun_path, socket_path.c_str(), sizeof(a.sun_path) - 1);
+      if (::connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof(a)) == 0)
+        return;
+      ::close(fd_);
+      fd_ = -1;
+      if (Clock::now() > end)
+        throw std::runtime_error("cannot connect to " + socket_path);
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  }
+  ~Client() {
+    if (fd_ >= 0)
+      ::close(fd_);
+  }
+  Client(const Client&) = delete;
+  Client& operator=(const Client&) = delete;
+  int fd() const { return fd_; }
+
+  void send(const std::string& text) {
+    std::size_t off = 0;
+    while (off < text.size()) {
+      const ssize_t n = ::send(fd_, text.data() + off, text.size() - off, MSG_NOSIGNAL);
+      if (n <= 0)
+        throw std::runtime_error("send failed");
+      off += static_cast<std::size_t>(n);
+    }
+  }
+
+  // The next line, or nothing at the time-out or at the end of the connection.
+  std::optional<std::string> line(std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
+    const auto end = Clock::now() + timeout;
+    while (true) {
+      const auto nl = buf_.find('\n');
+      if (nl != std::string::npos) {
+        std::string l = buf_.substr(0, nl);
+        buf_.erase(0, nl + 1);
+        return l;
+      }
+      if (eof_)
+        return std::nullopt;
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
+      if (left.count() <= 0)
+        return std::nullopt;
+      pollfd p{fd_, POLLIN, 0};
+      if (::poll(&p, 1, static_cast<int>(left.count())) <= 0)
+        continue;
+      char tmp[65536];
+      const ssize_t n = ::recv(fd_, tmp, sizeof(tmp), 0);
+      if (n <= 0) {
+        eof_ = true;
+        continue;
+      }
+      buf_.append(tmp, static_cast<std::size_t>(n));
+    }
+  }
+
+  // The next object, parsed (nothing at the time-out / end).
+  std::optional<Json> object(std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
+    auto l = line(timeout);
+    if (!l)
+      return std::nullopt;
+    return Json::parse(*l);
+  }
+
+  // The next object of the class, skipping others (they are kept in skipped()).
+  std::optional<Json> next(const std::string& cls,
+                           std::chrono::milliseconds timeout = std::chrono::seconds(10)) {
+    const auto end = Clock::now() + timeout;
+    while (true) {
+      const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
+      if (left.count() <= 0)
+        return std::nullopt;
+      auto j = object(left);
+      if (!j)
+        return std::nullopt;
+      if ((*j)["class"] == cls)
+        return j;
+      skipped_.push_back(*j);
+    }
+  }
+  std::vector<Json>& skipped() { return skipped_; }
+  bool eof() const { return eof_; }
+
+ private:
+  int fd_ = -1;
+  std::string buf_;
+  bool eof_ = false;
+  std::vector<Json> skipped_;
+};
+
+}  // namespace gaitd::testing

@@ -1,0 +1,453 @@
+// gaitd as a process, end to end: its configuration, its sensors (simulated in process, or
+// gaitd-sim over a pseudo-terminal), its client protocol on the Unix socket, the store across
+// restarts, signals, the systemd notify protocol, raw recordings analysed again offline.
+#include <signal.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include "gaitd_client.hpp"
+
+namespace gaitd::testing {
+namespace {
+
+using namespace std::chrono_literals;
+
+// The simulated walk: 1.10 m strides every 1.32 s (noiseless, 25 °C, calibrated at 25 °C),
+// where the estimator gives 1.0999 m (docs/estimator.md); 2 mm is the tolerance here.
+constexpr double kStrideM = 1.10;
+constexpr double kTolM = 0.002;
+
+struct SimSensor {
+  std::string name = "left_foot";
+  double phase_offset_s = 0.0;
+  double duration_s = 0.0;  // 0 = endless
+  bool record = false;
+};
+
+std::string daemon_section(const TempDir& dir, const std::string& extra = "") {
+  return "[daemon]\nsocket = \"" + dir / "gaitd.sock" + "\"\nstore = \"" + dir / "gaitd.db" +
+         "\"\nrecord_dir = \"" + dir / "rec" + "\"\nlog_level = \"info\"\n" + extra + "\n";
+}
+
+std::string sim_sensor(const SimSensor& s, double speed = 4.0) {
+  std::ostringstream o;
+  o << "[[sensor]]\nname = \"" << s.name << "\"\ntransport = \"sim\"\nspeed = " << speed
+    << "\nrecord = " << (s.record ? "true" : "false")
+    << "\n[sensor.sim]\nphase_offset_s = " << s.phase_offset_s << "\nduration_s = " << s.duration_s
+    << "\n\n";
+  return o.str();
+}
+
+// gaitd with a configuration file in dir.
+class Gaitd {
+ public:
+  Gaitd(const TempDir& dir, const std::string& config, const std::string& log = "gaitd.log")
+      : config_(dir / "gaitd.toml"), log_(dir / log) {
+    write_file(config_, config);
+    child_ = std::make_unique<Child>(std::vector<std::string>{GAITD_EXE, "--config", config_}, log_,
+                                     log_);
+  }
+  Child& child() { return *child_; }
+  std::string log() const {
+    std::ifstream in(log_);
+    return {std::istreambuf_iterator<char>(in), {}};
+  }
+  const std::string& config_path() const { return config_; }
+
+ private:
+  std::string config_, log_;
+  std::unique_ptr<Child> child_;
+};
+
+// Collects STRIDE objects until n per device (or the time-out).
+std::map<std::string, std::vector<Json>> strides_per_device(Client& c, std::size_t n,
+                                                            std::size_t devices,
+                                                            std::chrono::milliseconds timeout) {
+  std::map<std::string, std::vector<Json>> got;
+  const auto end = Clock::now() + timeout;
+  while (Clock::now() < end) {
+    auto j =
+        c.next("STRIDE", std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now()));
+    if (!j)
+      break;
+    got[(*j)["device"]].push_back(*j);
+    std::size_t done = 0;
+    for (auto& [d, v] : got)
+      done += v.size() >= n ? 1 : 0;
+    if (done >= devices)
+      break;
+  }
+  return got;
+}
+
+TEST(Gaitd, TwoSimulatedFeetStreamStridesToAWatcher) {
+  TempDir dir;
+  Gaitd g(dir,
+          daemon_section(dir) + sim_sensor({"left_foot", 0.0}) + sim_sensor({"right_foot", 0.66}));
+  Client c(dir / "gaitd.sock");
+  auto v = c.object();
+  ASSERT_TRUE(v);
+  EXPECT_EQ((*v)["class"], "VERSION");
+  EXPECT_EQ((*v)["proto_major"], 1);
+  // Nothing streams until asked.
+  EXPECT_FALSE(c.line(300ms));
+  c.send("?WATCH={\"enable\":true};\n");
+  auto devs = c.object();
+  ASSERT_TRUE(devs);
+  EXPECT_EQ((*devs)["class"], "DEVICES");
+  EXPECT_EQ((*devs)["devices"].size(), 2u);
+  auto w = c.object();
+  ASSERT_TRUE(w);
+  EXPECT_EQ((*w)["class"], "WATCH");
+  EXPECT_EQ((*w)["enable"], true);
+  EXPECT_FALSE(w->contains("device"));  // absent, not null
+
+  const auto got = strides_per_device(c, 4, 2, 20s);
+  ASSERT_EQ(got.size(), 2u);
+  for (const auto& [device, list] : got) {
+    ASSERT_GE(list.size(), 4u) << device;
+    for (std::size_t i = 0; i < list.size(); ++i) {
+      const Json& s = list[i];
+      EXPECT_EQ(s["valid"], true) << s.dump();
+      EXPECT_NEAR(s["length_m"].get<double>(), kStrideM, kTolM) << s.dump();
+      EXPECT_NEAR(s["duration_s"].get<double>(), 1.32, 0.02);
+      EXPECT_FALSE(s.contains("reason"));
+      EXPECT_EQ(s["q_end"].size(), 4u);
+      if (i > 0) {
+        EXPECT_EQ(s["index"].get<int>(), list[i - 1]["index"].get<int>() + 1);
+      }
+    }
+  }
+  g.child().signal(SIGTERM);
+  auto bye = c.next("SHUTDOWN", 5s);
+  ASSERT_TRUE(bye);
+  EXPECT_EQ(g.child().wait(), 0) << g.log();
+}
+
+TEST(Gaitd, AnswersEveryRequestAndRefusesBadOnes) {
+  TempDir dir;
+  Gaitd g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
+  Client c(dir / "gaitd.sock");
+  ASSERT_TRUE(c.next("VERSION"));
+  // A stride first, for POLL and STRIDES.
+  c.send("?WATCH={\"enable\":true,\"attitude\":true,\"rate\":20};\n");
+  ASSERT_TRUE(c.next("STRIDE", 15s));
+  c.send("?WATCH={\"enable\":false};\n");
+  auto w = c.next("WATCH");
+  ASSERT_TRUE(w);
+  EXPECT_EQ((*w)["enable"], false);
+  // Attitude arrived at about the requested rate (20 Hz of sensor time).
+  std::vector<double> att_t;
+  for (const Json& j : c.skipped()) {
+    if (j["class"] == "ATT") {
+      att_t.push_back(j["t_s"].get<double>());
+      EXPECT_EQ(j["q"].size(), 4u);
+      EXPECT_TRUE(j.contains("roll") && j.contains("pitch") && j.contains("yaw"));
+    }
+  }
+  ASSERT_GE(att_t.size(), 5u);
+  for (std::size_t i = 1; i < att_t.size(); ++i) {
+    EXPECT_GE(att_t[i] - att_t[i - 1], 0.045);
+  }
+
+  c.send("?VERSION;?DEVICES;\n");
+  EXPECT_TRUE(c.next("VERSION"));
+  auto devs = c.next("DEVICES");
+  ASSERT_TRUE(devs);
+  const Json& d = (*devs)["devices"][0];
+  EXPECT_EQ(d["device"], "left_foot");
+  EXPECT_EQ(d["transport"], "sim");
+  EXPECT_EQ(d["state"], "streaming");
+  EXPECT_GT(d["samples"].get<int>(), 0);
+
+  c.send("?DEVICE={\"device\":\"left_foot\"};\n");
+  auto one = c.next("DEVICE");
+  ASSERT_TRUE(one);
+  EXPECT_EQ((*one)["device"], "left_foot");
+
+  c.send("?STATUS;\n");
+  auto st = c.next("STATUS");
+  ASSERT_TRUE(st);
+  EXPECT_EQ((*st)["clients"], 1);
+  EXPECT_GE((*st)["strides_stored"].get<int>(), 1);
+  EXPECT_EQ((*st)["devices"].size(), 1u);
+
+  c.send("?POLL;\n");
+  auto p = c.next("POLL");
+  ASSERT_TRUE(p);
+  EXPECT_EQ((*p)["strides"].size(), 1u);
+  EXPECT_EQ((*p)["att"].size(), 1u);
+  EXPECT_EQ((*p)["active"], 1);
+
+  c.send("?STRIDES={\"device\":\"left_foot\",\"since\":0,\"limit\":1};\n");
+  auto h = c.next("STRIDES");
+  ASSERT_TRUE(h);
+  ASSERT_EQ((*h)["strides"].size(), 1u);
+  EXPECT_EQ((*h)["strides"][0]["index"], 0);
+  EXPECT_EQ((*h)["strides"][0]["class"], "STRIDE");
+
+  // Bad requests: each an ERROR, and the connection carries on.
+  for (const std::string bad :
+       {"?FOO;", "?WATCH={\"enable\":tru;", "?WATCH={\"rate\":\"fast\"};",
+        "?WATCH={\"device\":\"nose\"};", "?STRIDES={\"limit\":-1};", "WATCH;", "?POLL"}) {
+    c.send(bad + "\n");
+    auto e = c.object();
+    ASSERT_TRUE(e) << bad;
+    EXPECT_EQ((*e)["class"], "ERROR") << bad << " -> " << e->dump();
+    EXPECT_FALSE((*e)["message"].get<std::string>().empty());
+  }
+  c.send(std::string(10000, 'x') + "\n");
+  auto e = c.object();
+  ASSERT_TRUE(e);
+  EXPECT_EQ((*e)["class"], "ERROR");
+  EXPECT_NE((*e)["message"].get<std::string>().find("too long"), std::string::npos);
+  c.send("?VERSION;\n");
+  EXPECT_TRUE(c.next("VERSION"));
+}
+
+// Every stride in the store survives a restart; indices go on from there.
+TEST(Gaitd, RestartKeepsTheStrideHistory) {
+  TempDir dir;
+  const std::string cfg = daemon_section(dir) + sim_sensor({"left_foot", 0.0});
+  std::vector<Json> first;
+  {
+    Gaitd g(dir, cfg);
+    Client c(dir / "gaitd.sock");
+    c.send("?WATCH={\"enable\":true};\n");
+    for (int i = 0; i < 3; ++i) {
+      auto s = c.next("STRIDE", 15s);
+      ASSERT_TRUE(s);
+      first.push_back(*s);
+    }
+    g.child().signal(SIGTERM);
+    EXPECT_TRUE(c.next("SHUTDOWN", 5s));
+    EXPECT_EQ(g.child().wait(), 0);
+  }
+  Gaitd g(dir, cfg, "gaitd2.log");
+  Client c(dir / "gaitd.sock");
+  c.send("?STRIDES={\"device\":\"left_foot\"};\n");
+  auto h = c.next("STRIDES");
+  ASSERT_TRUE(h);
+  ASSERT_GE((*h)["strides"].size(), first.size());
+  for (std::size_t i = 0; i < first.size(); ++i) {
+    EXPECT_EQ((*h)["strides"][i], first[i]) << "stride " << i;
+  }
+  const auto last_index = (*h)["strides"].back()["index"].get<int>();
+  c.send("?WATCH={\"enable\":true};\n");
+  auto s = c.next("STRIDE", 15s);
+  ASSERT_TRUE(s);
+  EXPECT_EQ((*s)["index"].get<int>(), last_index + 1);
+  EXPECT_NE((*s)["session"], first[0]["session"]);
+}
+
+// A client that asks for everything and never reads loses lines (counted), is disconnected
+// past the limit, and a healthy client gets every stride meanwhile.
+TEST(Gaitd, StalledClientDoesNotDelayAHealthyOne) {
+  TempDir dir;
+  Gaitd g(dir, daemon_section(dir, "client_queue_bytes = 4096\nclient_drop_limit = 300") +
+                   sim_sensor({"left_foot", 0.0}, 8.0));
+  Client stalled(dir / "gaitd.sock");
+  int small = 4096;
+  setsockopt(stalled.fd(), SOL_SOCKET, SO_RCVBUF, &small, sizeof(small));
+  stalled.send("?WATCH={\"enable\":true,\"attitude\":true,\"rate\":200};\n");
+  Client healthy(dir / "gaitd.sock");
+  healthy.send("?WATCH={\"enable\":true};\n");
+  std::vector<Json> got;
+  while (got.size() < 8) {
+    auto s = healthy.next("STRIDE", 15s);
+    ASSERT_TRUE(s);
+    got.push_back(*s);
+  }
+  for (std::size_t i = 1; i < got.size(); ++i) {
+    EXPECT_EQ(got[i]["index"].get<int>(), got[i - 1]["index"].get<int>() + 1);
+  }
+  healthy.send("?STATUS;\n");
+  auto st = healthy.next("STATUS");
+  ASSERT_TRUE(st);
+  EXPECT_EQ((*st)["clients"], 1) << "the stalled client is still connected";
+  EXPECT_NE(g.log().find("disconnected"), std::string::npos) << g.log();
+}
+
+// sd_notify: READY=1 once serving, WATCHDOG=1 at half WATCHDOG_USEC, STOPPING=1 at SIGTERM.
+TEST(Gaitd, TellsSystemdReadyWatchdogAndStopping) {
+  TempDir dir;
+  const std::string path = dir / "notify.sock";
+  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+  sockaddr_un a{};
+  a.sun_family = AF_UNIX;
+  std::strncpy(a.sun_path, path.c_str(), sizeof(a.sun_path) - 1);
+  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
+  setenv("NOTIFY_SOCKET", path.c_str(), 1);
+  setenv("WATCHDOG_USEC", "200000", 1);
+  Gaitd g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
+  unsetenv("NOTIFY_SOCKET");
+  unsetenv("WATCHDOG_USEC");
+  auto recv_msg = [fd](std::chrono::milliseconds t) -> std::optional<std::string> {
+    pollfd p{fd, POLLIN, 0};
+    if (::poll(&p, 1, static_cast<int>(t.count())) <= 0)
+      return std::nullopt;
+    char buf[4096];
+    const ssize_t n = ::recv(fd, buf, sizeof(buf), 0);
+    return n > 0 ? std::optional<std::string>(std::string(buf, static_cast<std::size_t>(n)))
+                 : std::nullopt;
+  };
+  std::optional<std::string> m = recv_msg(10s);
+  ASSERT_TRUE(m);
+  EXPECT_EQ(m->rfind("READY=1", 0), 0u) << *m;
+  EXPECT_NE(m->find("STATUS="), std::string::npos);
+  // The socket is listening when READY=1 is sent.
+  Client c(dir / "gaitd.sock", 100ms);
+  int pings = 0;
+  const auto t0 = Clock::now();
+  while (Clock::now() - t0 < 1s) {
+    auto p = recv_msg(500ms);
+    ASSERT_TRUE(p) << "no WATCHDOG=1 within 500 ms";
+    pings += *p == "WATCHDOG=1" ? 1 : 0;
+  }
+  // 100 ms apart: 10 in a second (a loaded machine may delay one or two).
+  EXPECT_GE(pings, 8);
+  EXPECT_LE(pings, 12);
+  g.child().signal(SIGTERM);
+  bool stopping = false;
+  while (auto p = recv_msg(5s)) {
+    if (p->rfind("STOPPING=1", 0) == 0) {
+      stopping = true;
+      break;
+    }
+  }
+  EXPECT_TRUE(stopping);
+  EXPECT_EQ(g.child().wait(), 0);
+  ::close(fd);
+}
+
+TEST(Gaitd, ReloadsItsConfigurationOnSighup) {
+  TempDir dir;
+  Gaitd g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
+  Client c(dir / "gaitd.sock");
+  c.send("?DEVICES;\n");
+  auto d = c.next("DEVICES");
+  ASSERT_TRUE(d);
+  EXPECT_EQ((*d)["devices"].size(), 1u);
+  // A broken file is refused and the running configuration kept.
+  write_file(g.config_path(), daemon_section(dir) + "[[sensor]]\nname = 3\n");
+  g.child().signal(SIGHUP);
+  std::this_thread::sleep_for(300ms);
+  c.send("?DEVICES;\n");
+  d = c.next("DEVICES");
+  ASSERT_TRUE(d);
+  EXPECT_EQ((*d)["devices"].size(), 1u);
+  EXPECT_NE(g.log().find("reload failed"), std::string::npos) << g.log();
+  write_file(g.config_path(), daemon_section(dir) + sim_sensor({"left_foot", 0.0}) +
+                                  sim_sensor({"right_foot", 0.66}));
+  g.child().signal(SIGHUP);
+  std::this_thread::sleep_for(300ms);
+  c.send("?DEVICES;\n");
+  d = c.next("DEVICES");
+  ASSERT_TRUE(d);
+  ASSERT_EQ((*d)["devices"].size(), 2u);
+  EXPECT_EQ((*d)["devices"][1]["device"], "right_foot");
+  EXPECT_TRUE(g.child().running());
+}
+
+TEST(Gaitd, ConfigurationErrorsNameTheLineAndExit78) {
+  TempDir dir;
+  Gaitd g(dir, daemon_section(dir) +
+                   "[[sensor]]\nname = \"left_foot\"\ntransport = \"sim\"\nnode = \"x\"\n");
+  EXPECT_EQ(g.child().wait(), 78);
+  const std::string log = g.log();
+  EXPECT_NE(log.find("gaitd.toml:"), std::string::npos) << log;
+  EXPECT_NE(log.find("node"), std::string::npos) << log;
+}
+
+// The raw recording of a session analysed again with gaitd-offline gives the same strides.
+TEST(Gaitd, RawRecordingGivesTheSameStridesOffline) {
+  TempDir dir;
+  Gaitd g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0, 12.0, true}, 8.0));
+  Client c(dir / "gaitd.sock");
+  c.send("?WATCH={\"enable\":true};\n");
+  // The walk ends: the device reports "ended".
+  while (true) {
+    auto d = c.next("DEVICE", 15s);
+    ASSERT_TRUE(d);
+    if ((*d)["state"] == "ended")
+      break;
+  }
+  std::vector<Json> live;
+  for (const Json& j : c.skipped()) {
+    if (j["class"] == "STRIDE")
+      live.push_back(j);
+  }
+  ASSERT_GE(live.size(), 5u);
+  g.child().signal(SIGTERM);
+  EXPECT_EQ(g.child().wait(), 0);
+  std::string csv, cal;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path() / "rec")) {
+    const std::string p = e.path().string();
+    if (p.ends_with(".calibration.json"))
+      cal = p;
+    else if (p.ends_with(".csv"))
+      csv = p;
+  }
+  ASSERT_FALSE(csv.empty());
+  ASSERT_FALSE(cal.empty());
+  Child off({GAITD_OFFLINE_EXE, "--input", csv, "--calibration", cal}, dir / "offline.jsonl");
+  ASSERT_EQ(off.wait(), 0);
+  std::ifstream in(dir / "offline.jsonl");
+  std::vector<Json> offline;
+  for (std::string l; std::getline(in, l);)
+    offline.push_back(Json::parse(l));
+  ASSERT_EQ(offline.size(), live.size());
+  for (std::size_t i = 0; i < live.size(); ++i) {
+    EXPECT_EQ(offline[i]["length_m"], live[i]["length_m"]) << i;
+    EXPECT_EQ(offline[i]["t_end_s"], live[i]["t_end_s"]) << i;
+    EXPECT_EQ(offline[i]["q_end"], live[i]["q_end"]) << i;
+  }
+}
+
+// The serial path end to end: gaitd-sim on a pseudo-terminal (native UART frames, ADC
+// counts) → gaitd's serial driver, decoder, calibration file, estimator → a client.
+TEST(Gaitd, SimulatorOverAPseudoTerminalToAClient) {
+  TempDir dir;
+  const std::string tty = dir / "tty", cal = dir / "cal.json";
+  Child sim(
+      {GAITD_SIM_EXE, "--pty", tty, "--duration", "20", "--speed", "4", "--calibration-out", cal},
+      dir / "sim.log");
+  for (int i = 0; i < 200 && !(std::filesystem::exists(tty) && std::filesystem::exists(cal)); ++i)
+    std::this_thread::sleep_for(20ms);
+  ASSERT_TRUE(std::filesystem::exists(tty));
+  Gaitd g(dir, daemon_section(dir) +
+                   "[[sensor]]\nname = \"left_foot\"\ntransport = \"uart\"\n"
+                   "device = \"" +
+                   tty + "\"\nprotocol = \"native\"\ncalibration = \"" + cal + "\"\n");
+  Client c(dir / "gaitd.sock");
+  c.send("?WATCH={\"enable\":true,\"device\":\"left_foot\"};\n");
+  std::vector<Json> got;
+  while (got.size() < 6) {
+    auto s = c.next("STRIDE", 20s);
+    ASSERT_TRUE(s) << g.log();
+    got.push_back(*s);
+  }
+  for (const Json& s : got) {
+    EXPECT_EQ(s["valid"], true) << s.dump();
+    EXPECT_NEAR(s["length_m"].get<double>(), kStrideM, kTolM) << s.dump();
+  }
+  c.send("?DEVICE={\"device\":\"left_foot\"};\n");
+  auto d = c.next("DEVICE");
+  ASSERT_TRUE(d);
+  EXPECT_EQ((*d)["transport"], "uart");
+  EXPECT_EQ((*d)["path"], tty);
+  EXPECT_EQ((*d)["decode_errors"], 0);
+  EXPECT_EQ((*d)["calibration"], cal);
+}
+
+}  // namespace
+}  // namespace gaitd::testing
