@@ -1,8 +1,6 @@
-# gaitctl: its formatting and line handling in process, its socket reader and the executable
-# against a scripted server on a Unix socket (not gaitd: that end-to-end test is elsewhere).
+# gaitctl: its formatting and line handling in process, and its socket reader against a
+# peer on a Unix socket (the executable against a running gaitd: tests/daemon/test_gaitd.cpp).
 gaitd_add_test(test_gaitctl_format
   SOURCES test_gaitctl_format.cpp
   LIBS gaitd::gaitctl_core gaitd::proto
   LABELS daemon)
-add_dependencies(test_gaitctl_format gaitctl)
-target_compile_definitions(test_gaitctl_format PRIVATE GAITCTL_EXE="$<TARGET_FILE:gaitctl>")

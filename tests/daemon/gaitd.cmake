@@ -1,11 +1,13 @@
-# gaitd as a process: simulated sensors in process, the socket, the store, signals, sd_notify.
+# gaitd as a process: simulated sensors in process, the socket, the store, signals, sd_notify;
+# gaitctl against it.
 gaitd_add_test(test_gaitd
   SOURCES test_gaitd.cpp
   LIBS gaitd::drivers gaitd::estimator nlohmann_json::nlohmann_json
   LABELS daemon)
-add_dependencies(test_gaitd gaitd gaitd-offline gaitd-sim)
+add_dependencies(test_gaitd gaitd gaitctl gaitd-offline gaitd-sim)
 target_compile_definitions(test_gaitd PRIVATE
-  GAITD_EXE="$<TARGET_FILE:gaitd>" GAITD_OFFLINE_EXE="$<TARGET_FILE:gaitd-offline>"
+  GAITD_EXE="$<TARGET_FILE:gaitd>" GAITCTL_EXE="$<TARGET_FILE:gaitctl>"
+  GAITD_OFFLINE_EXE="$<TARGET_FILE:gaitd-offline>"
   GAITD_SIM_EXE="$<TARGET_FILE:gaitd-sim>")
 
 # gaitd on vcan (two feet on one bus, the link taken down and up): runs inside User-Mode

@@ -449,5 +449,101 @@ TEST(Gaitd, SimulatorOverAPseudoTerminalToAClient) {
   EXPECT_EQ((*d)["calibration"], cal);
 }
 
+struct CtlRun {
+  int rc = -1;
+  std::string out, err;
+};
+
+// gaitctl ARGS..., its exit status and output.
+CtlRun gaitctl(const TempDir& dir, std::vector<std::string> args) {
+  args.insert(args.begin(), {GAITCTL_EXE, "--socket", dir / "gaitd.sock", "--utc"});
+  Child c(args, dir / "ctl.out", dir / "ctl.err");
+  CtlRun r;
+  r.rc = c.wait();
+  auto slurp = [](const std::string& p) {
+    std::ifstream in(p);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  };
+  r.out = slurp(dir / "ctl.out");
+  r.err = slurp(dir / "ctl.err");
+  return r;
+}
+
+std::size_t count(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (auto p = text.find(what); p != std::string::npos; p = text.find(what, p + 1))
+    ++n;
+  return n;
+}
+
+// gaitctl against a running gaitd: every command, text and JSON, its limits and exit codes.
+TEST(Gaitctl, TalksToARunningGaitd) {
+  TempDir dir;
+  CtlRun none = gaitctl(dir, {"status"});
+  EXPECT_EQ(none.rc, 1);
+  EXPECT_NE(none.err.find("cannot connect"), std::string::npos) << none.err;
+
+  Gaitd g(dir,
+          daemon_section(dir) + sim_sensor({"left_foot", 0.0}) + sim_sensor({"right_foot", 0.66}));
+  { Client wait_for_socket(dir / "gaitd.sock"); }
+
+  CtlRun json = gaitctl(dir, {"-n", "3", "--json", "watch"});
+  ASSERT_EQ(json.rc, 0) << json.err;
+  EXPECT_EQ(count(json.out, "\"class\":\"STRIDE\""), 3u) << json.out;
+  EXPECT_EQ(count(json.out, "\"class\":\"VERSION\""), 1u);
+
+  CtlRun table = gaitctl(dir, {"-n", "2", "watch", "--device", "right_foot"});
+  ASSERT_EQ(table.rc, 0) << table.err;
+  // Two stride rows, of the right foot only (DEVICE lines list every sensor).
+  std::size_t rows = 0, left_rows = 0;
+  std::istringstream lines(table.out);
+  for (std::string l; std::getline(lines, l);) {
+    if (l.find("  valid") == std::string::npos)
+      continue;
+    ++rows;
+    left_rows += l.find("left_foot") != std::string::npos ? 1 : 0;
+    EXPECT_NE(l.find("1.100"), std::string::npos) << l;
+  }
+  EXPECT_EQ(rows, 2u) << table.out;
+  EXPECT_EQ(left_rows, 0u) << table.out;
+
+  CtlRun att = gaitctl(dir, {"-n", "4", "--json", "watch", "--attitude", "--no-strides"});
+  ASSERT_EQ(att.rc, 0) << att.err;
+  EXPECT_EQ(count(att.out, "\"class\":\"ATT\""), 4u) << att.out;
+
+  CtlRun devices = gaitctl(dir, {"devices"});
+  ASSERT_EQ(devices.rc, 0) << devices.err;
+  EXPECT_NE(devices.out.find("left_foot"), std::string::npos) << devices.out;
+  EXPECT_NE(devices.out.find("right_foot"), std::string::npos);
+  EXPECT_NE(devices.out.find("streaming"), std::string::npos);
+
+  CtlRun status = gaitctl(dir, {"status"});
+  ASSERT_EQ(status.rc, 0) << status.err;
+  EXPECT_NE(status.out.find("left_foot"), std::string::npos) << status.out;
+
+  CtlRun strides = gaitctl(dir, {"--json", "strides", "--since", "0", "--device", "left_foot"});
+  ASSERT_EQ(strides.rc, 0) << strides.err;
+  EXPECT_EQ(count(strides.out, "\"class\":\"STRIDES\""), 1u) << strides.out;
+  EXPECT_GE(count(strides.out, "\"device\":\"left_foot\""), 2u) << strides.out;
+
+  CtlRun poll = gaitctl(dir, {"poll"});
+  ASSERT_EQ(poll.rc, 0) << poll.err;
+  EXPECT_NE(poll.out.find("right_foot"), std::string::npos) << poll.out;
+
+  CtlRun bad = gaitctl(dir, {"watch", "--device", "nose"});
+  EXPECT_EQ(bad.rc, 1);
+  EXPECT_NE(bad.err.find("no such device"), std::string::npos) << bad.err;
+
+  // A watch ends cleanly when gaitd stops.
+  Child w({GAITCTL_EXE, "--socket", dir / "gaitd.sock", "--json", "watch"}, dir / "w.out");
+  std::this_thread::sleep_for(300ms);
+  g.child().signal(SIGTERM);
+  EXPECT_EQ(w.wait(), 0);
+  EXPECT_EQ(g.child().wait(), 0);
+  std::ifstream in(dir / "w.out");
+  const std::string out(std::istreambuf_iterator<char>(in), {});
+  EXPECT_NE(out.find("\"class\":\"SHUTDOWN\""), std::string::npos) << out;
+}
+
 }  // namespace
 }  // namespace gaitd::testing
