@@ -61,6 +61,11 @@ echo "== gaitd (log: plain lines on stderr) =="
 "$bin/gaitd" --config "$dir/gaitd.toml" &
 gaitd_pid=$!
 pids="$pids $gaitd_pid"
+for _ in $(seq 100); do
+  [ -S "$dir/gaitd.sock" ] && break
+  kill -0 "$gaitd_pid" 2>/dev/null || { wait "$gaitd_pid" || exit $?; }
+  sleep 0.05
+done
 
 echo "== gaitctl watch for ${watch_s} s =="
 "$bin/gaitctl" --socket "$dir/gaitd.sock" -x "$watch_s" watch
