@@ -545,5 +545,50 @@ TEST(Gaitctl, TalksToARunningGaitd) {
   EXPECT_NE(out.find("\"class\":\"SHUTDOWN\""), std::string::npos) << out;
 }
 
+// Socket activation (gaitd.socket): systemd-socket-activate listens, starts gaitd on the
+// first connection and hands it the socket (LISTEN_FDS); gaitd serves on it without binding.
+TEST(Gaitd, ServesASocketPassedBySystemd) {
+  if (std::system("command -v systemd-socket-activate >/dev/null") != 0)
+    GTEST_SKIP() << "systemd-socket-activate not installed (package systemd)";
+  TempDir dir;
+  const std::string sock = dir / "activated.sock";
+  write_file(dir / "gaitd.toml", daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
+  Child act({"systemd-socket-activate", "-l", sock, GAITD_EXE, "--config", dir / "gaitd.toml"},
+            dir / "gaitd.log", dir / "gaitd.log");
+  Client c(sock);
+  auto v = c.next("VERSION");
+  ASSERT_TRUE(v);
+  c.send("?WATCH={\"enable\":true};\n");
+  auto s = c.next("STRIDE", 15s);
+  ASSERT_TRUE(s);
+  EXPECT_NEAR((*s)["length_m"].get<double>(), kStrideM, kTolM);
+  // Its own socket path was not created: it used the one it was given.
+  EXPECT_FALSE(std::filesystem::exists(dir / "gaitd.sock"));
+  act.signal(SIGTERM);
+  EXPECT_TRUE(c.next("SHUTDOWN", 5s));
+  EXPECT_EQ(act.wait(), 0);
+}
+
+// The protocol is plain text: socat (or any line tool) is a client.
+TEST(Gaitd, SocatIsAClient) {
+  if (std::system("command -v socat >/dev/null") != 0)
+    GTEST_SKIP() << "socat not installed";
+  TempDir dir;
+  Gaitd g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
+  { Client wait_for_socket(dir / "gaitd.sock"); }
+  const std::string cmd =
+      "printf '?DEVICES;\\n' | timeout 10 socat -t 1 - UNIX-CONNECT:" + dir / "gaitd.sock" + " > " +
+      dir / "socat.out";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::ifstream in(dir / "socat.out");
+  std::vector<Json> got;
+  for (std::string l; std::getline(in, l);)
+    got.push_back(Json::parse(l));
+  ASSERT_GE(got.size(), 2u);
+  EXPECT_EQ(got[0]["class"], "VERSION");
+  EXPECT_EQ(got[1]["class"], "DEVICES");
+  EXPECT_EQ(got[1]["devices"][0]["device"], "left_foot");
+}
+
 }  // namespace
 }  // namespace gaitd::testing
