@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cmath>
 #include <csignal>
 #include <fstream>
@@ -11,6 +12,7 @@
 #include "gaitd/drivers/can_source.hpp"
 #include "gaitd/drivers/sim_source.hpp"
 #include "gaitd/proto/calibration_file.hpp"
+#include "gaitd/proto/candump_log.hpp"
 
 namespace gaitd::daemon {
 
@@ -58,6 +60,9 @@ struct Daemon::Sensor {
 struct Daemon::SourceSlot {
   std::unique_ptr<drivers::SampleSource> source;
   std::vector<std::size_t> sensors;  // channel → index in sensors_
+  std::string interface;             // a CAN bus: its interface
+  std::ofstream candump;             // a CAN bus with a recorded sensor: every frame, candump -L
+  std::string candump_path;
 };
 
 Daemon::Daemon(boost::asio::io_context& io, DaemonOptions options, Config config)
@@ -234,11 +239,17 @@ void Daemon::build_sensors() {
         drivers::SocketCanSettings cs;
         cs.interface = first.interface;
         cs.fd = first.fd;
+        sl.interface = first.interface;
         sl.source = drivers::make_socketcan_source(
             io_, cs, specs, deliver,
             [this, slot](drivers::LinkState st, const std::string& detail) {
               for (std::size_t i : sources_[slot]->sensors)
                 on_link(*sensors_[i], st, detail);
+            },
+            [this, slot](const proto::CanFrame& f) {
+              SourceSlot& s = *sources_[slot];
+              if (s.candump.is_open())
+                s.candump << proto::format_candump_line(f, s.interface) << '\n';
             });
       } else {
         drivers::ReplaySettings rs;
@@ -309,6 +320,30 @@ void Daemon::start_sensors() {
       spdlog::error("{}: no raw recording: {}", s.cfg.name, e.what());
     }
   }
+  // A CAN bus with a recorded sensor: the bus's frames as a candump log as well (gaitd-offline
+  // --candump analyses it again).
+  for (auto& slot : sources_) {
+    if (slot->interface.empty())
+      continue;
+    bool record = false;
+    for (std::size_t i : slot->sensors)
+      record = record || sensors_[i]->cfg.record;
+    if (!record)
+      continue;
+    std::string name = "session" + std::to_string(session_) + "-" + slot->interface + "-" +
+                       client::iso_time(now).substr(0, 19) + ".log";
+    std::replace(name.begin(), name.end(), ':', '-');
+    slot->candump_path = (std::filesystem::path(config_.record_dir) / name).string();
+    std::error_code ec;
+    std::filesystem::create_directories(config_.record_dir, ec);
+    slot->candump.open(slot->candump_path, std::ios::out | std::ios::trunc);
+    if (!slot->candump) {
+      spdlog::error("{}: no candump recording: cannot create {}", slot->interface,
+                    slot->candump_path);
+      continue;
+    }
+    spdlog::info("{}: recording the bus to {}", slot->interface, slot->candump_path);
+  }
   for (auto& slot : sources_) {
     if (slot->source)
       slot->source->start();
@@ -333,6 +368,10 @@ void Daemon::stop_sensors() {
     if (sp->recorder)
       sp->recorder->flush();
   }
+  for (auto& slot : sources_) {
+    if (slot->candump.is_open())
+      slot->candump.flush();
+  }
 }
 
 void Daemon::start() {
@@ -346,15 +385,7 @@ void Daemon::start() {
   session_ = store_.begin_session(started_unix_s_, kRelease, config_.source, config_text);
   server_->start();
   start_sensors();
-  signals_.async_wait([this](const boost::system::error_code& ec, int sig) {
-    if (ec)
-      return;
-    if (sig == SIGHUP) {
-      reload();
-      return;
-    }
-    stop(sig == SIGTERM ? "SIGTERM" : "SIGINT");
-  });
+  wait_signal();
   last_status_ = Clock::now();
   timer_.expires_after(kTick);
   timer_.async_wait([this](const boost::system::error_code& ec) {
@@ -366,6 +397,19 @@ void Daemon::start() {
                sensors_.size() == 1 ? "" : "s");
   notifier_.ready(summary());
   notifier_.start_watchdog();
+}
+
+// SIGHUP reloads; SIGTERM and SIGINT stop.
+void Daemon::wait_signal() {
+  signals_.async_wait([this](const boost::system::error_code& ec, int sig) {
+    if (ec)
+      return;
+    if (sig == SIGHUP) {
+      reload();
+      return;
+    }
+    stop(sig == SIGTERM ? "SIGTERM" : "SIGINT");
+  });
 }
 
 void Daemon::stop(const std::string& why) {
@@ -389,15 +433,7 @@ void Daemon::stop(const std::string& why) {
 
 void Daemon::reload() {
   // Re-arm first: a second SIGHUP during the reload is handled after it.
-  signals_.async_wait([this](const boost::system::error_code& ec, int sig) {
-    if (ec)
-      return;
-    if (sig == SIGHUP) {
-      reload();
-      return;
-    }
-    stop(sig == SIGTERM ? "SIGTERM" : "SIGINT");
-  });
+  wait_signal();
   notifier_.reloading();
   spdlog::info("SIGHUP: reading {} again", options_.config_path);
   Config next;
@@ -428,12 +464,7 @@ void Daemon::reload() {
     spdlog::set_level(lvl);
   start_sensors();
   // Clients are told the new list of devices.
-  const std::string devs = client::line(client::devices([this] {
-    std::vector<client::DeviceInfo> v;
-    for (auto& s : sensors_)
-      v.push_back(device_info(*s));
-    return v;
-  }()));
+  const std::string devs = client::line(client::devices(all_devices()));
   server_->broadcast(devs, Priority::kStream, [this](ClientServer::ClientId id) {
     auto it = clients_.find(id);
     return it != clients_.end() && it->second.watch.enable;
@@ -529,16 +560,8 @@ void Daemon::send_attitude(Sensor& s) {
     if (it != c.last_att_t.end() && live.t_s - it->second < 1.0 / rate - 0.25 / s.cfg.rate_hz &&
         live.t_s >= it->second)
       continue;
-    if (!text) {
-      client::AttRecord a;
-      a.device = s.cfg.name;
-      a.time_unix_s = unix_now();
-      a.t_s = live.t_s;
-      a.att = live.att;
-      a.aligned = s.estimator.aligned();
-      a.moving = live.moving;
-      text = client::line(client::att(a));
-    }
+    if (!text)
+      text = client::line(client::att(att_record(s)));
     c.last_att_t[s.index] = live.t_s;
     server_->send(id, *text, Priority::kStream);
   }
@@ -619,6 +642,10 @@ void Daemon::tick() {
     if (s->recorder)
       s->recorder->flush();
   }
+  for (auto& slot : sources_) {
+    if (slot->candump.is_open())
+      slot->candump.flush();
+  }
   if (now - last_status_ >= kStatusEvery) {
     last_status_ = now;
     notifier_.status(summary());
@@ -694,6 +721,25 @@ client::DeviceInfo Daemon::device_info(const Sensor& s) const {
   return d;
 }
 
+std::vector<client::DeviceInfo> Daemon::all_devices() const {
+  std::vector<client::DeviceInfo> v;
+  for (const auto& s : sensors_)
+    v.push_back(device_info(*s));
+  return v;
+}
+
+client::AttRecord Daemon::att_record(const Sensor& s) const {
+  const auto& live = s.estimator.live_attitude();
+  client::AttRecord a;
+  a.device = s.cfg.name;
+  a.time_unix_s = unix_now();
+  a.t_s = live.t_s;
+  a.att = live.att;
+  a.aligned = s.estimator.aligned();
+  a.moving = live.moving;
+  return a;
+}
+
 client::StatusInfo Daemon::status_info() const {
   client::StatusInfo st;
   st.release = kRelease;
@@ -703,8 +749,7 @@ client::StatusInfo Daemon::status_info() const {
   st.session = session_;
   st.store = config_.store_path;
   st.strides_stored = store_.stride_count();
-  for (const auto& s : sensors_)
-    st.devices.push_back(device_info(*s));
+  st.devices = all_devices();
   return st;
 }
 
@@ -781,12 +826,8 @@ void Daemon::handle(ClientServer::ClientId id, const client::Request& r) {
           cs.watch = client::apply_watch(cs.watch, q);
           cs.last_att_t.clear();
           update_watchers();
-          if (cs.watch.enable && !was) {
-            std::vector<client::DeviceInfo> v;
-            for (auto& s : sensors_)
-              v.push_back(device_info(*s));
-            reply(id, client::devices(v));
-          }
+          if (cs.watch.enable && !was)
+            reply(id, client::devices(all_devices()));
           reply(id, client::watch(cs.watch));
         } else if constexpr (std::is_same_v<T, client::PollReq>) {
           std::vector<client::Json> strides, atts;
@@ -795,24 +836,12 @@ void Daemon::handle(ClientServer::ClientId id, const client::Request& r) {
             active += s->state == client::DeviceState::kStreaming ? 1 : 0;
             if (s->latest_stride)
               strides.push_back(client::Json::parse(*s->latest_stride, nullptr, false));
-            const auto& live = s->estimator.live_attitude();
-            if (live.known) {
-              client::AttRecord a;
-              a.device = s->cfg.name;
-              a.time_unix_s = unix_now();
-              a.t_s = live.t_s;
-              a.att = live.att;
-              a.aligned = s->estimator.aligned();
-              a.moving = live.moving;
-              atts.push_back(client::att(a));
-            }
+            if (s->estimator.live_attitude().known)
+              atts.push_back(client::att(att_record(*s)));
           }
           reply(id, client::poll(unix_now(), active, std::move(strides), std::move(atts)));
         } else if constexpr (std::is_same_v<T, client::DevicesReq>) {
-          std::vector<client::DeviceInfo> v;
-          for (auto& s : sensors_)
-            v.push_back(device_info(*s));
-          reply(id, client::devices(v));
+          reply(id, client::devices(all_devices()));
         } else if constexpr (std::is_same_v<T, client::DeviceReq>) {
           if (!q.device) {
             for (auto& s : sensors_)

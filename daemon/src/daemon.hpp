@@ -70,7 +70,10 @@ class Daemon {
   void on_source_done(std::size_t slot, std::exception_ptr e);
   void tick();
   void update_state(Sensor& s, std::chrono::steady_clock::time_point now);
+  void wait_signal();
   proto::client::DeviceInfo device_info(const Sensor& s) const;
+  std::vector<proto::client::DeviceInfo> all_devices() const;
+  proto::client::AttRecord att_record(const Sensor& s) const;
   proto::client::StatusInfo status_info() const;
   std::string summary() const;
 

@@ -1,5 +1,6 @@
 #include "gaitd/drivers/can_source.hpp"
 
+#include <cmath>
 #include <optional>
 #include <stdexcept>
 
@@ -117,14 +118,21 @@ class SocketCanSource final : public SampleSource {
  public:
   SocketCanSource(boost::asio::io_context& io, const SocketCanSettings& can,
                   const std::vector<CanSensorSpec>& sensors, SampleHandler on_sample,
-                  StateHandler on_state)
+                  StateHandler on_state, CanFrameHandler on_frame)
       : demux_(sensors, std::move(on_sample)),
         what_("CAN " + can.interface + " (" + names_of(sensors) + ")"),
+        on_frame_(std::move(on_frame)),
         rx_(
             io, can,
             [this](std::span<const proto::CanFrame> frames) {
-              for (const proto::CanFrame& f : frames)
+              for (proto::CanFrame f : frames) {
+                // Receive times at candump's resolution (1 µs): a candump log of the bus
+                // then reproduces the decoded samples exactly (SampleClock uses them).
+                f.t_s = std::round(f.t_s * 1e6) / 1e6;
+                if (on_frame_)
+                  on_frame_(f);
                 demux_.feed(f);
+              }
             },
             [on_state = std::move(on_state)](const CanEvent& e) {
               if (const auto* s = std::get_if<LinkStateChange>(&e); s != nullptr && on_state) {
@@ -146,6 +154,7 @@ class SocketCanSource final : public SampleSource {
  private:
   CanDemux demux_;
   std::string what_;
+  CanFrameHandler on_frame_;
   SocketCanReceiver rx_;  // last: its handlers use the members above
 };
 
@@ -187,9 +196,10 @@ std::unique_ptr<SampleSource> make_socketcan_source(boost::asio::io_context& io,
                                                     const SocketCanSettings& can,
                                                     const std::vector<CanSensorSpec>& sensors,
                                                     SampleSource::SampleHandler on_sample,
-                                                    SampleSource::StateHandler on_state) {
+                                                    SampleSource::StateHandler on_state,
+                                                    CanFrameHandler on_frame) {
   return std::make_unique<SocketCanSource>(io, can, sensors, std::move(on_sample),
-                                           std::move(on_state));
+                                           std::move(on_state), std::move(on_frame));
 }
 
 std::unique_ptr<SampleSource> make_candump_replay_source(boost::asio::io_context& io,

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -19,13 +20,17 @@ struct CanSensorSpec {
   std::filesystem::path mapping;  // or a DBC mapping file (then node is not used)
 };
 
+// Every data frame received, before decoding (for a raw candump recording of the bus).
+using CanFrameHandler = std::function<void(const proto::CanFrame&)>;
+
 // Throws proto::ConfigError for a mapping that cannot be used, std::invalid_argument for
 // node ids out of range or given twice.
 std::unique_ptr<SampleSource> make_socketcan_source(boost::asio::io_context& io,
                                                     const SocketCanSettings& can,
                                                     const std::vector<CanSensorSpec>& sensors,
                                                     SampleSource::SampleHandler on_sample,
-                                                    SampleSource::StateHandler on_state = {});
+                                                    SampleSource::StateHandler on_state = {},
+                                                    CanFrameHandler on_frame = {});
 
 std::unique_ptr<SampleSource> make_candump_replay_source(boost::asio::io_context& io,
                                                          const std::string& path,
