@@ -11,6 +11,7 @@ add_library(gaitd_offline_core STATIC
   src/offline_options.cpp
   src/offline_pipeline.cpp
   src/rate_estimate.cpp
+  src/run_candump.cpp
   src/run_recording.cpp
   src/run_simulation.cpp
   src/settings_check.cpp

@@ -1,10 +1,12 @@
-// gaitd-offline: the estimator on a recorded CSV file or on the paper's simulated walk.
+// gaitd-offline: the estimator on a recorded CSV file, a candump log of CAN frames, or the
+// paper's simulated walk.
 // See `gaitd-offline --help` and docs/offline-csv.md.
 #include <exception>
 #include <iostream>
 
 #include "gaitd/proto/errors.hpp"
 #include "offline_options.hpp"
+#include "run_candump.hpp"
 #include "run_recording.hpp"
 #include "run_simulation.hpp"
 
@@ -16,8 +18,10 @@ int main(int argc, char** argv) {
   if (!options)
     return exit_code;
   try {
-    return options->simulate ? off::run_simulation(*options, std::cerr)
-                             : off::run_recording(*options, std::cerr);
+    if (options->simulate)
+      return off::run_simulation(*options, std::cerr);
+    return options->candump.empty() ? off::run_recording(*options, std::cerr)
+                                    : off::run_candump(*options, std::cerr);
   } catch (const gaitd::proto::FileError& e) {
     std::cerr << "gaitd-offline: error: " << e.what() << '\n';
     return 2;

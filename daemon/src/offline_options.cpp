@@ -54,7 +54,8 @@ const CLI::Validator kTemperature =
 
 constexpr const char* kDescription =
     "gaitd-offline: stride length and foot orientation from a recorded foot-mounted IMU\n"
-    "(CSV, docs/offline-csv.md), or from the simulated walk of Sabatini (2005).\n"
+    "(CSV or a candump log of CAN frames, docs/offline-csv.md), or from the simulated walk\n"
+    "of Sabatini (2005).\n"
     "Strap-down quaternion integration per stride with SLERP drift correction; one JSON\n"
     "object per stride on --strides, a summary line on stderr.";
 
@@ -62,11 +63,13 @@ constexpr const char* kFooter =
     "Examples:\n"
     "  gaitd-offline --input walk.csv --gyro-unit deg/s --accel-unit g\n"
     "  gaitd-offline --input walk.csv --calibration imu42.json --trajectory traj.csv\n"
+    "  gaitd-offline --candump walk.log --node 1 --calibration cal-right_foot.json\n"
+    "  gaitd-offline --candump x.log --mapping proto/can/xsens-mti600.toml\n"
     "  gaitd-offline --simulate --sim-quality high --sim-temp 35 --sim-calibration-temps 25\n"
     "Exit status: 0 success, 2 a problem with the command line, a configuration file or\n"
     "the input (one line on stderr names the file and line), 1 an internal error.";
 
-constexpr const char* kInput = "Input (a CSV recording)";
+constexpr const char* kInput = "Input (a CSV recording or a candump log)";
 constexpr const char* kOutput = "Output";
 constexpr const char* kEstimator = "Estimator";
 constexpr const char* kSim = "Simulation (--simulate)";
@@ -121,11 +124,20 @@ class Parser {
   }
 
   void check_mode() {
-    if (o_.simulate == given("--input")) {
-      throw UsageError(o_.simulate
-                           ? "--input cannot be used with --simulate"
-                           : "give --input FILE (a CSV recording, - for stdin) or --simulate");
+    const bool csv = given("--input");
+    const bool can = given("--candump");
+    if (csv && can)
+      throw UsageError("--input and --candump cannot be used together: give one recording");
+    if (o_.simulate && (csv || can)) {
+      throw UsageError(std::string(csv ? "--input" : "--candump") +
+                       " cannot be used with --simulate");
     }
+    if (!o_.simulate && !csv && !can) {
+      throw UsageError(
+          "give --input FILE (a CSV recording, - for stdin), --candump FILE (a candump log of "
+          "CAN frames) or --simulate");
+    }
+    check_candump(can);
     if (o_.simulate) {
       for (const char* name : {"--gyro-unit", "--accel-unit", "--rate", "--calibration"}) {
         if (given(name)) {
@@ -149,10 +161,57 @@ class Parser {
     }
   }
 
+  // --candump needs a decoder: --node (counts, so a calibration) or --mapping.
+  void check_candump(bool can) {
+    const bool node = given("--node");
+    const bool mapping = given("--mapping");
+    if (!can) {
+      if (node || mapping)
+        throw UsageError(std::string(node ? "--node" : "--mapping") + " needs --candump");
+      return;
+    }
+    if (o_.candump == "-")
+      throw UsageError("--candump needs a file (a candump log is not read from stdin)");
+    if (node == mapping) {
+      throw UsageError(node ? "--node and --mapping cannot be used together: a --candump run "
+                              "analyses one sensor"
+                            : "--candump needs --node N (gaitd's native CAN protocol, node id "
+                              "0..15) or --mapping FILE.toml (a DBC mapping)");
+    }
+    for (const char* name : {"--gyro-unit", "--accel-unit"}) {
+      if (given(name)) {
+        throw UsageError(std::string(name) +
+                         " cannot be used with --candump: the CAN decoders give counts (--node: "
+                         "give --calibration) or the units of the mapping");
+      }
+    }
+    if (node && !given("--calibration")) {
+      throw UsageError(
+          "--node needs --calibration FILE: gaitd's native CAN protocol carries raw ADC counts "
+          "(gaitd-sim --calibration-out writes the simulated units' calibration)");
+    }
+  }
+
   void add_input() {
     app_.add_option("-i,--input", o_.input,
                     "CSV recording to read, or - for stdin (format: docs/offline-csv.md)")
         ->type_name("FILE")
+        ->group(kInput);
+    app_.add_option("--candump", o_.candump,
+                    "candump -L log of CAN frames to read instead of --input (proto/candump-log.md;"
+                    " docs/offline-csv.md, \"candump logs\"); needs --node or --mapping")
+        ->type_name("FILE")
+        ->group(kInput);
+    app_.add_option("--node", o_.node,
+                    "--candump: the sensor, by its node id in gaitd's native CAN protocol "
+                    "(proto/can/native-can-v1.md); raw counts, so --calibration is needed")
+        ->check(quiet(CLI::Range(0, 15)))
+        ->type_name("0..15")
+        ->group(kInput);
+    app_.add_option("--mapping", o_.mapping,
+                    "--candump: the sensor, by a DBC mapping (proto/can/mappings.md, e.g. "
+                    "proto/can/xsens-mti600.toml); SI samples need no --calibration")
+        ->type_name("FILE.toml")
         ->group(kInput);
     app_.add_option("--gyro-unit", o_.gyro_unit,
                     "Unit of the gyro_* columns [default: deg/s]. Not with --calibration")
@@ -167,7 +226,10 @@ class Parser {
         ->group(kInput);
     app_.add_option("--rate", o_.rate_hz,
                     "Sample rate, Hz: sample k is at k/HZ s and the time_s column is not needed. "
-                    "Default: time from the time_s column, nominal rate = 1/median time step")
+                    "Default: time from the time_s column, nominal rate = 1/median time step. "
+                    "--candump: the nominal rate only (times come from the decoder); default: "
+                    "the rate the node's status frames or the mapping state, else 1/median "
+                    "time step")
         ->check(kPositive)
         ->type_name("HZ")
         ->group(kInput);

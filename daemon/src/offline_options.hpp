@@ -36,11 +36,14 @@ struct SimulationOptions {
 struct OfflineOptions {
   bool simulate = false;
   std::string input;                // CSV path or "-"
+  std::string candump;              // or a candump -L log of CAN frames (a path)
+  int node = -1;                    // with candump: gaitd native CAN node id 0..15
+  std::string mapping;              // or a DBC mapping file (proto/can/mappings.md)
   double gyro_raw_per_radps = 0.0;  // from --gyro-unit (when no --calibration)
   double accel_raw_per_mps2 = 0.0;  // from --accel-unit (needs the gravity setting)
   std::string gyro_unit = "deg/s";
   std::string accel_unit = "m/s2";
-  double rate_hz = 0.0;     // 0: estimate from the time column
+  double rate_hz = 0.0;     // 0: estimate from the time column (candump: see run_candump.hpp)
   std::string calibration;  // calibration file; empty = unit conversion
   std::string strides = "-";
   std::string trajectory;           // empty = not written

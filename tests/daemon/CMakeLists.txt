@@ -12,9 +12,9 @@ gaitd_add_test(test_gaitd_offline
   SOURCES test_gaitd_offline.cpp
   LIBS gaitd::estimator nlohmann_json::nlohmann_json
   LABELS daemon)
-add_dependencies(test_gaitd_offline gaitd-offline)
+add_dependencies(test_gaitd_offline gaitd-offline gaitd-sim)
 target_compile_definitions(test_gaitd_offline PRIVATE
-  GAITD_OFFLINE_EXE="$<TARGET_FILE:gaitd-offline>")
+  GAITD_OFFLINE_EXE="$<TARGET_FILE:gaitd-offline>" GAITD_SIM_EXE="$<TARGET_FILE:gaitd-sim>")
 
 # gaitd-sim over a pseudo-terminal into the serial driver, the decoders and the estimator.
 gaitd_add_test(test_sim_uart

@@ -1,5 +1,6 @@
 // gaitd-offline as a process: the simulated walk, replay of a written recording, the unit
-// flags, and the exit code and message for bad input.
+// flags, candump logs of gaitd-sim (native nodes, an Xsens mapping), and the exit code and
+// message for bad input.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <sys/wait.h>
@@ -239,6 +240,18 @@ TEST_F(GaitdOffline, UsageErrors) {
       {"--simulate --sim-calibration-temps 25,25", "--sim-calibration-temps"},
       {"--simulate --strides - --trajectory -", "only one output can go to stdout"},
       {"--simulate --no-such-option", "no-such-option"},
+      {"--input " + quoted(csv) + " --candump " + quoted(csv) + " --node 1",
+       "--input and --candump cannot be used together"},
+      {"--simulate --candump " + quoted(csv), "--candump cannot be used with --simulate"},
+      {"--candump " + quoted(csv), "--candump needs --node N"},
+      {"--candump " + quoted(csv) + " --node 1", "--node needs --calibration FILE"},
+      {"--candump " + quoted(csv) + " --node 1 --mapping m.toml --calibration " + quoted(cal),
+       "--node and --mapping cannot be used together"},
+      {"--candump " + quoted(csv) + " --node 16 --calibration " + quoted(cal), "--node"},
+      {"--candump " + quoted(csv) + " --mapping m.toml --gyro-unit rad/s",
+       "--gyro-unit cannot be used with --candump"},
+      {"--input " + quoted(csv) + " --node 1", "--node needs --candump"},
+      {"--candump - --node 1 --calibration " + quoted(cal), "--candump needs a file"},
   };
   for (const auto& [args, message] : cases) {
     const Result r = run(args);
@@ -253,6 +266,9 @@ TEST_F(GaitdOffline, HelpExplainsTheOptions) {
   const Result r = run("--help");
   EXPECT_EQ(r.exit_code, 0);
   for (const char* word : {"--input",
+                           "--candump",
+                           "--node",
+                           "--mapping",
                            "--gyro-unit",
                            "--accel-unit",
                            "--rate",
@@ -280,6 +296,110 @@ TEST_F(GaitdOffline, HelpExplainsTheOptions) {
                            "[default: "}) {
     EXPECT_THAT(r.out, HasSubstr(word));
   }
+}
+
+// Runs gaitd-sim (args: a shell word list) in dir; true when it succeeded.
+bool run_sim(const fs::path& dir, const std::string& args) {
+  const std::string cmd = "cd '" + dir.string() + "' && '" + GAITD_SIM_EXE + "' " + args +
+                          " >sim-out.txt 2>sim-err.txt";
+  return std::system(cmd.c_str()) == 0;
+}
+
+// Two feet on one bus (gaitd's native protocol) in a candump log: the right foot's node
+// analysed from the log gives the strides of the simulator's own record of its samples.
+TEST_F(GaitdOffline, CandumpNativeNodeGivesTheRecordedStrides) {
+  ASSERT_TRUE(run_sim(dir_,
+                      "--speed 0 --candump walk.log --sensor left_foot:0 --sensor "
+                      "right_foot:1:0.66 --sensor-csv walk.csv --calibration-out cal.json"));
+  const std::string cal = quoted(file("cal-right_foot.json"));
+  const Result can = run("--candump " + quoted(file("walk.log")) + " --node 1 --calibration " +
+                         cal + " --trajectory " + quoted(file("traj.csv")));
+  ASSERT_EQ(can.exit_code, 0) << can.err;
+  const Result csv = run("--input " + quoted(file("walk-right_foot.csv")) + " --calibration " +
+                         cal + " --trajectory " + quoted(file("traj-csv.csv")));
+  ASSERT_EQ(csv.exit_code, 0) << csv.err;
+  const auto a = strides_of(can.out);
+  const auto b = strides_of(csv.out);
+  ASSERT_GE(a.size(), 21u);  // the 30 s walk
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_TRUE(a[i]["valid"].get<bool>()) << a[i].dump();
+    // The right foot's, not the left's (0.66 s later in its cycle).
+    EXPECT_NEAR(a[i]["t_start_s"].get<double>(), b[i]["t_start_s"].get<double>(), 1e-3);
+    // Measured: identical (the same JSON lines; the log's 1 µs stamps of k/200 s times give
+    // the SampleClock the CSV's times back exactly). 1 mm leaves room for a clock filter.
+    EXPECT_NEAR(a[i]["length_m"].get<double>(), b[i]["length_m"].get<double>(), 0.001) << i;
+  }
+  EXPECT_THAT(can.err, HasSubstr("(node 1): " + std::to_string(a.size()) + " strides, " +
+                                 std::to_string(a.size()) + " valid, from 6001 samples ("));
+  EXPECT_THAT(can.err, HasSubstr(" frames, 0 decode errors) at 200 Hz (the node's status frames)"));
+  EXPECT_EQ(lines_of(can.err).size(), 1u) << can.err;
+  EXPECT_EQ(lines_of(slurp(file("traj.csv"))).size(), lines_of(slurp(file("traj-csv.csv"))).size());
+
+  // A node that is not on the bus: no strides, and a note saying which nodes are.
+  const Result none =
+      run("--candump " + quoted(file("walk.log")) + " --node 5 --calibration " + cal);
+  ASSERT_EQ(none.exit_code, 0) << none.err;
+  EXPECT_TRUE(none.out.empty());
+  EXPECT_THAT(none.err, HasSubstr("note: " + file("walk.log").string() +
+                                  ": node 5: no samples in the log (native nodes in it: 0, 1)"));
+  EXPECT_THAT(none.err, HasSubstr("(node 5): 0 strides, 0 valid, from 0 samples"));
+}
+
+TEST_F(GaitdOffline, CandumpBadLogNamesFileAndLine) {
+  ASSERT_TRUE(
+      run_sim(dir_, "--speed 0 --duration 2 --candump walk.log --calibration-out cal.json"));
+  const auto log = lines_of(slurp(file("walk.log")));
+  ASSERT_GT(log.size(), 500u);
+  std::string text;
+  for (std::size_t i = 0; i < log.size(); ++i)
+    text += (i == 400 ? "(1.0) vcan0 1G0#00" : log[i]) + "\n";
+  const fs::path bad = write("bad.log", text);
+  const std::string cal = " --calibration " + quoted(file("cal.json"));
+  Result r = run("--candump " + quoted(bad) + " --node 0" + cal);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_EQ(r.err, "gaitd-offline: error: " + bad.string() + ":401: bad CAN id \"1G0\"\n");
+
+  r = run("--candump " + quoted(file("nonexistent.log")) + " --node 0" + cal);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("nonexistent.log: cannot open the file for reading"));
+  EXPECT_EQ(lines_of(r.err).size(), 1u);
+
+  // A mapping whose samples are counts needs a calibration, like --node.
+  const std::string native_map =
+      quoted(fs::path(GAITD_SOURCE_DIR) / "proto" / "can" / "native-v1-node0.toml");
+  r = run("--candump " + quoted(file("walk.log")) + " --mapping " + native_map);
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_THAT(r.err, HasSubstr("the mapping gives raw counts: give --calibration FILE"));
+  r = run("--candump " + quoted(file("walk.log")) + " --mapping " + native_map + cal);
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("from 401 samples"));
+}
+
+// The Xsens MTi-600 CAN format through the shipped mapping: SI samples (no calibration),
+// times from the sensor's SampleTimeFine.
+TEST_F(GaitdOffline, CandumpXsensMapping) {
+  ASSERT_TRUE(run_sim(dir_,
+                      "--speed 0 --can-protocol xsens --candump x.log --sensor-csv x.csv "
+                      "--calibration-out cal.json"));
+  const Result can =
+      run("--candump " + quoted(file("x.log")) + " --mapping " +
+          quoted(fs::path(GAITD_SOURCE_DIR) / "proto" / "can" / "xsens-mti600.toml"));
+  ASSERT_EQ(can.exit_code, 0) << can.err;
+  const Result csv =
+      run("--input " + quoted(file("x.csv")) + " --calibration " + quoted(file("cal.json")));
+  ASSERT_EQ(csv.exit_code, 0) << csv.err;
+  const auto a = strides_of(can.out);
+  const auto b = strides_of(csv.out);
+  ASSERT_GE(a.size(), 21u);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_TRUE(a[i]["valid"].get<bool>()) << a[i].dump();
+    // Measured: 0.025 mm at most (Xsens carries 2^-8 m/s2 and 2^-9 rad/s).
+    EXPECT_NEAR(a[i]["length_m"].get<double>(), b[i]["length_m"].get<double>(), 0.002) << i;
+  }
+  EXPECT_THAT(can.err, HasSubstr("from 6001 samples ("));
+  EXPECT_THAT(can.err, HasSubstr("0 decode errors) at 200 Hz (1/median time step)"));
 }
 
 }  // namespace

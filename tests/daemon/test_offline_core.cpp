@@ -1,16 +1,25 @@
-// The pieces of gaitd-offline: rate estimation, the stride JSON line, the counters summary.
+// The pieces of gaitd-offline: rate estimation, the stride JSON line, the counters summary,
+// the scan of a candump log for the native protocol's stated rate.
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <vector>
 
 #include "csv_output.hpp"
+#include "gaitd/proto/candump_log.hpp"
+#include "gaitd/proto/errors.hpp"
+#include "gaitd/proto/native_can.hpp"
 #include "number_format.hpp"
 #include "offline_pipeline.hpp"
 #include "rate_estimate.hpp"
+#include "run_candump.hpp"
 #include "stride_json.hpp"
 
 namespace gaitd::offline {
@@ -125,6 +134,51 @@ TEST(SensorCsvWriter, WritesTheOfflineFormat) {
             "# line one\n# line two\n"
             "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,temp_c,counter\n"
             "0.005,0.1,-0.2,0.3,1,2,3,25,7\n");
+}
+
+// The rate of the first status frame of the node asked for, whatever other nodes state; an
+// FD sample frame states it too; frames of another protocol version do not count.
+TEST(ScanNativeLog, RateOfTheNodesFirstStatusFrame) {
+  namespace fs = std::filesystem;
+  const fs::path path =
+      fs::temp_directory_path() / ("gaitd_offline_scan_" + std::to_string(::getpid()) + ".log");
+  proto::NativeStatus st;
+  st.rate_hz = 100;
+  proto::NativeStatus other = st;
+  other.version = 2;
+  other.rate_hz = 300;
+  proto::NativeStatus fd = st;
+  fd.rate_hz = 400;
+  {
+    std::ofstream out(path);
+    out << "# two nodes\n"
+        << proto::format_candump_line(proto::encode_native_status(3, st, 1.0), "can0") << '\n'
+        << proto::format_candump_line(proto::encode_native_gyro(7, {}, 1.0), "can0") << '\n'
+        << proto::format_candump_line(proto::encode_native_status(7, other, 1.0), "can0") << '\n'
+        << proto::format_candump_line(proto::encode_native_status(7, {}, 1.0), "can0") << '\n'
+        << proto::format_candump_line(proto::encode_native_fd(7, {}, fd, 1.0), "can0") << '\n'
+        << proto::format_candump_line(proto::encode_native_status(3, st, 2.0), "can0") << '\n';
+  }
+  NativeLogScan s = scan_native_log(path.string(), 7);
+  EXPECT_EQ(s.rate_hz, 400.0);  // version 2 ignored, rate 0 = not stated
+  EXPECT_EQ(s.frames, 5u);      // stops at the frame that states it
+  EXPECT_EQ(s.nodes, (1u << 3) | (1u << 7));
+  s = scan_native_log(path.string(), 3);
+  EXPECT_EQ(s.rate_hz, 100.0);
+  EXPECT_EQ(s.frames, 1u);
+  s = scan_native_log(path.string(), 5);
+  EXPECT_EQ(s.rate_hz, 0.0);
+  EXPECT_EQ(s.frames, 6u);
+
+  std::ofstream(path, std::ios::app) << "(3.0) can0 1X3#00\n";
+  try {
+    scan_native_log(path.string(), 5);
+    ADD_FAILURE() << "no error for a malformed line";
+  } catch (const proto::InputError& e) {
+    EXPECT_EQ(e.line(), 8u) << e.what();
+  }
+  fs::remove(path);
+  EXPECT_THROW(scan_native_log(path.string(), 5), proto::InputError);
 }
 
 }  // namespace
