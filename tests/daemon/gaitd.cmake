@@ -16,7 +16,8 @@ add_executable(test_gaitd_vcan test_gaitd_vcan.cpp)
 target_link_libraries(test_gaitd_vcan PRIVATE gaitd::drivers nlohmann_json::nlohmann_json
                                               GTest::gtest GTest::gtest_main gaitd::warnings)
 target_compile_definitions(test_gaitd_vcan PRIVATE
-  GAITD_EXE="$<TARGET_FILE:gaitd>" GAITD_SIM_EXE="$<TARGET_FILE:gaitd-sim>")
-add_dependencies(test_gaitd_vcan gaitd gaitd-sim)
+  GAITD_EXE="$<TARGET_FILE:gaitd>" GAITD_SIM_EXE="$<TARGET_FILE:gaitd-sim>"
+  GAITD_OFFLINE_EXE="$<TARGET_FILE:gaitd-offline>")
+add_dependencies(test_gaitd_vcan gaitd gaitd-sim gaitd-offline)
 gaitd_add_vcan_test(vcan.gaitd test_gaitd_vcan)
 add_dependencies(vcan-tests test_gaitd_vcan)

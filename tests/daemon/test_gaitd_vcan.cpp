@@ -43,8 +43,9 @@ TEST(GaitdOverVcan, TwoFeetOnOneBusReachAClientAndSurviveTheLinkGoingDown) {
   ASSERT_TRUE(std::filesystem::exists(cal_right));
   const std::string config =
       "[daemon]\nsocket = \"" + dir / "gaitd.sock" + "\"\nstore = \"" + dir / "gaitd.db" +
-      "\"\n\n[[sensor]]\nname = \"left_foot\"\n" + "transport = \"can\"\ninterface = \"" + iface +
-      "\"\nnode = 0\ncalibration = \"" + cal_left + "\"\n\n" +
+      "\"\nrecord_dir = \"" + dir / "rec" + "\"\n\n[[sensor]]\nname = \"left_foot\"\n" +
+      "transport = \"can\"\ninterface = \"" + iface + "\"\nnode = 0\nrecord = true\n" +
+      "calibration = \"" + cal_left + "\"\n\n" +
       "[[sensor]]\nname = \"right_foot\"\ntransport = \"can\"\n" + "interface = \"" + iface +
       "\"\nnode = 1\ncalibration = \"" + cal_right + "\"\n";
   write_file(dir / "gaitd.toml", config);
@@ -95,9 +96,52 @@ TEST(GaitdOverVcan, TwoFeetOnOneBusReachAClientAndSurviveTheLinkGoingDown) {
   }
   ASSERT_EQ((*s)["valid"], true);
   EXPECT_NEAR((*s)["length_m"].get<double>(), 1.10, 0.01) << s->dump();
+  // Every left-foot stride announced, from the store.
+  c.send("?STRIDES={\"device\":\"left_foot\",\"limit\":1000};\n");
+  auto history = c.next("STRIDES");
+  ASSERT_TRUE(history);
+  const std::vector<Json> live = (*history)["strides"];
   gaitd.signal(SIGTERM);
   EXPECT_TRUE(c.next("SHUTDOWN", 5s));
   EXPECT_EQ(gaitd.wait(), 0);
+
+  // The left foot's raw recordings, analysed again with gaitd-offline, give the strides gaitd
+  // announced (all of them, the one cut by the outage included): the decoded samples (CSV) and
+  // the bus's frames (candump log, decoded again by the same driver and sample clock).
+  std::string csv, log_file;
+  for (const auto& e : std::filesystem::directory_iterator(dir.path() / "rec")) {
+    const std::string p = e.path().string();
+    if (p.ends_with(".csv"))
+      csv = p;
+    else if (p.ends_with(".log"))
+      log_file = p;
+  }
+  ASSERT_FALSE(csv.empty());
+  ASSERT_FALSE(log_file.empty());
+  auto offline = [&](std::vector<std::string> args, const std::string& out) {
+    args.insert(args.begin(), GAITD_OFFLINE_EXE);
+    Child o(args, dir / out, dir / (out + ".err"));
+    EXPECT_EQ(o.wait(), 0);
+    std::ifstream in(dir / out);
+    std::vector<Json> v;
+    for (std::string l; std::getline(in, l);)
+      v.push_back(Json::parse(l));
+    return v;
+  };
+  const auto from_csv = offline({"--input", csv, "--calibration", cal_left}, "csv.jsonl");
+  const auto from_log =
+      offline({"--candump", log_file, "--node", "0", "--calibration", cal_left}, "log.jsonl");
+  ASSERT_GE(live.size(), 5u);
+  for (const auto* v : {&from_csv, &from_log}) {
+    ASSERT_GE(v->size(), live.size());
+    for (std::size_t i = 0; i < live.size(); ++i) {
+      EXPECT_EQ((*v)[i]["length_m"], live[i]["length_m"]) << i;
+      EXPECT_EQ((*v)[i]["t_end_s"], live[i]["t_end_s"]) << i;
+      EXPECT_EQ((*v)[i]["valid"], live[i]["valid"]) << i;
+    }
+  }
+  std::cout << "offline: " << from_csv.size() << " strides from the CSV, " << from_log.size()
+            << " from the candump log; " << live.size() << " announced live, compared\n";
   std::ifstream log(dir / "gaitd.log");
   std::cout << "gaitd log:\n" << std::string(std::istreambuf_iterator<char>(log), {});
 }
