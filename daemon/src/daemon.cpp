@@ -575,7 +575,8 @@ void Daemon::on_link(Sensor& s, drivers::LinkState state, const std::string& det
       spdlog::warn("{}: {}: {}", s.cfg.name, drivers::to_string(state), detail);
   }
   s.link = state;
-  s.detail = detail;
+  // The detail says what went wrong; an open link needs none.
+  s.detail = state == drivers::LinkState::kUp ? std::string() : detail;
   update_state(s, Clock::now());
 }
 

@@ -9,7 +9,10 @@ namespace gaitd::drivers {
 
 struct SimSource::Impl {
   Impl(boost::asio::io_context& io, SimSourceSettings st, SampleHandler s, DoneHandler d)
-      : settings(st), unit(repeat_whole_cycles(st)), timer(io), on_sample(std::move(s)),
+      : settings(std::move(st)),
+        unit(repeat_whole_cycles(settings)),
+        timer(io),
+        on_sample(std::move(s)),
         on_done(std::move(d)) {}
 
   // An endless walk repeats a recording of a whole number of gait cycles, so that its end
@@ -56,8 +59,8 @@ struct SimSource::Impl {
     }
     if (!running)
       return;
-    timer.expires_at(timer.expiry() + std::chrono::microseconds(
-                                          static_cast<std::int64_t>(settings.tick_s * 1e6)));
+    timer.expires_at(timer.expiry() +
+                     std::chrono::microseconds(static_cast<std::int64_t>(settings.tick_s * 1e6)));
     timer.async_wait([this](const boost::system::error_code& ec) {
       if (!ec)
         tick();
@@ -84,7 +87,7 @@ struct SimSource::Impl {
 
 SimSource::SimSource(boost::asio::io_context& io, SimSourceSettings s, SampleHandler on_sample,
                      DoneHandler on_done)
-    : impl_(std::make_unique<Impl>(io, s, std::move(on_sample), std::move(on_done))) {}
+    : impl_(std::make_unique<Impl>(io, std::move(s), std::move(on_sample), std::move(on_done))) {}
 
 SimSource::~SimSource() = default;
 
@@ -114,8 +117,8 @@ SourceCounters SimSource::counters() const {
 
 std::string SimSource::describe() const {
   const auto& u = impl_->unit.settings();
-  return "simulated walk (" + std::string(impl_->settings.endless ? "endless" : "finite") +
-         ", " + std::to_string(static_cast<int>(std::lround(u.temp_c))) + " degC, node " +
+  return "simulated walk (" + std::string(impl_->settings.endless ? "endless" : "finite") + ", " +
+         std::to_string(static_cast<int>(std::lround(u.temp_c))) + " degC, node " +
          std::to_string(u.node) + ")";
 }
 

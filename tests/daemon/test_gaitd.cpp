@@ -14,6 +14,8 @@
 #include <set>
 #include <sstream>
 
+#include "config.hpp"
+#include "gaitd/estimator/simulation.hpp"
 #include "gaitd_client.hpp"
 
 namespace gaitd::testing {
@@ -238,8 +240,11 @@ TEST(Gaitd, RestartKeepsTheStrideHistory) {
   auto h = c.next("STRIDES");
   ASSERT_TRUE(h);
   ASSERT_GE((*h)["strides"].size(), first.size());
-  for (std::size_t i = 0; i < first.size(); ++i) {
-    EXPECT_EQ((*h)["strides"][i], first[i]) << "stride " << i;
+  // Every stride a client saw is in the history, unchanged.
+  for (const Json& f : first) {
+    const auto i = f["index"].get<std::size_t>();
+    ASSERT_LT(i, (*h)["strides"].size());
+    EXPECT_EQ((*h)["strides"][i], f) << "stride " << i;
   }
   const auto last_index = (*h)["strides"].back()["index"].get<int>();
   c.send("?WATCH={\"enable\":true};\n");
@@ -381,11 +386,11 @@ TEST(Gaitd, RawRecordingGivesTheSameStridesOffline) {
     if ((*d)["state"] == "ended")
       break;
   }
-  std::vector<Json> live;
-  for (const Json& j : c.skipped()) {
-    if (j["class"] == "STRIDE")
-      live.push_back(j);
-  }
+  // Every stride of the session, from the store.
+  c.send("?STRIDES={\"device\":\"left_foot\",\"limit\":1000};\n");
+  auto h = c.next("STRIDES");
+  ASSERT_TRUE(h);
+  const std::vector<Json> live = (*h)["strides"];
   ASSERT_GE(live.size(), 5u);
   g.child().signal(SIGTERM);
   EXPECT_EQ(g.child().wait(), 0);
@@ -588,6 +593,86 @@ TEST(Gaitd, SocatIsAClient) {
   EXPECT_EQ(got[0]["class"], "VERSION");
   EXPECT_EQ(got[1]["class"], "DEVICES");
   EXPECT_EQ(got[1]["devices"][0]["device"], "left_foot");
+}
+
+// Mounting: a unit strapped on turned (here 90° about its X axis, then 30° about Z) reports
+// x_unit = Mᵀ x_B; with mounting = M in the configuration gaitd turns every sample back into
+// the foot frame and finds the same strides, attitude included, as for a unit mounted
+// straight. Without it the attitude comes out turned.
+TEST(Gaitd, MountingTurnsTheUnitIntoTheFootFrame) {
+  TempDir dir;
+  const std::string mounting = "mounting_rpy_deg = [90.0, 0.0, 30.0]\n";
+  auto replay = [&](const std::string& name, const std::string& file, const std::string& extra) {
+    return "[[sensor]]\nname = \"" + name + "\"\ntransport = \"replay\"\nfile = \"" + file +
+           "\"\nspeed = 0\ngyro_unit = \"rad/s\"\n" + extra + "\n";
+  };
+  const std::string config = daemon_section(dir) + replay("straight", dir / "straight.csv", "") +
+                             replay("turned", dir / "turned.csv", mounting) +
+                             replay("uncorrected", dir / "turned.csv", "");
+  // The files must exist before the configuration is read.
+  write_file(dir / "straight.csv", "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n");
+  write_file(dir / "turned.csv", "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n");
+  const Eigen::Matrix3d m = daemon::parse_config(config, dir / "gaitd.toml").sensors[1].mounting;
+  ASSERT_FALSE(m.isIdentity(1e-6));
+  std::ofstream straight(dir / "straight.csv"), turned(dir / "turned.csv");
+  for (auto* out : {&straight, &turned}) {
+    *out << "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n";
+    out->precision(17);
+  }
+  const est::sim::Trajectory traj{est::sim::TrajectorySettings{}};
+  for (const auto& t : traj.samples()) {
+    const Eigen::Vector3d w = m.transpose() * t.omega_b, f = m.transpose() * t.f_b;
+    straight << t.t_s << ',' << t.omega_b.x() << ',' << t.omega_b.y() << ',' << t.omega_b.z() << ','
+             << t.f_b.x() << ',' << t.f_b.y() << ',' << t.f_b.z() << '\n';
+    turned << t.t_s << ',' << w.x() << ',' << w.y() << ',' << w.z() << ',' << f.x() << ',' << f.y()
+           << ',' << f.z() << '\n';
+  }
+  straight.close();
+  turned.close();
+
+  Gaitd g(dir, config);
+  Client c(dir / "gaitd.sock");
+  // The replays run as fast as they can: wait until all three ended, then read the store.
+  for (int tries = 0;; ++tries) {
+    ASSERT_LT(tries, 200) << g.log();
+    c.send("?DEVICES;\n");
+    auto d = c.next("DEVICES");
+    ASSERT_TRUE(d);
+    std::size_t ended = 0;
+    for (const Json& dev : (*d)["devices"])
+      ended += dev["state"] == "ended" ? 1 : 0;
+    if (ended == 3)
+      break;
+    std::this_thread::sleep_for(50ms);
+  }
+  std::map<std::string, std::vector<Json>> got;
+  for (const std::string name : {"straight", "turned", "uncorrected"}) {
+    c.send("?STRIDES={\"device\":\"" + name + "\",\"limit\":1000};\n");
+    auto h = c.next("STRIDES");
+    ASSERT_TRUE(h);
+    got[name] = (*h)["strides"].get<std::vector<Json>>();
+  }
+  ASSERT_GE(got["straight"].size(), 15u) << g.log();
+  ASSERT_EQ(got["turned"].size(), got["straight"].size());
+  ASSERT_EQ(got["uncorrected"].size(), got["straight"].size());
+  double uncorrected_diff = 0.0;
+  for (std::size_t i = 0; i < got["straight"].size(); ++i) {
+    const Json& a = got["straight"][i];
+    const Json& b = got["turned"][i];
+    EXPECT_NEAR(b["length_m"].get<double>(), a["length_m"].get<double>(), 1e-6);
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_NEAR(b["euler_end_deg"][k].get<double>(), a["euler_end_deg"][k].get<double>(), 1e-3)
+          << i;
+    }
+    double diff = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      diff += std::abs(got["uncorrected"][i]["euler_end_deg"][k].get<double>() -
+                       a["euler_end_deg"][k].get<double>());
+    }
+    uncorrected_diff = std::max(uncorrected_diff, diff);
+  }
+  // Without the mounting the attitude is the unit's, turned by tens of degrees.
+  EXPECT_GT(uncorrected_diff, 30.0);
 }
 
 }  // namespace
