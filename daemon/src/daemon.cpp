@@ -611,7 +611,7 @@ void Daemon::update_state(Sensor& s, Clock::time_point now) {
   using client::DeviceState;
   DeviceState st;
   const drivers::LinkState link =
-      sources_[s.slot]->source ? sources_[s.slot]->source->state() : drivers::LinkState::kDown;
+      source_of(s) != nullptr ? source_of(s)->state() : drivers::LinkState::kDown;
   if (s.ended) {
     st = DeviceState::kEnded;
   } else if (link != drivers::LinkState::kUp && s.cfg.transport != Transport::kReplay &&
@@ -698,7 +698,7 @@ client::DeviceInfo Daemon::device_info(const Sensor& s) const {
   d.temp_out_of_range_now = s.temp_out_of_range_now;
   d.aligned = s.estimator.aligned();
   const drivers::SourceCounters sc =
-      sources_[s.slot]->source ? sources_[s.slot]->source->counters() : drivers::SourceCounters{};
+      source_of(s) != nullptr ? source_of(s)->counters() : drivers::SourceCounters{};
   const est::EstimatorCounters& ec = s.estimator.counters();
   client::DeviceCounters& k = d.counters;
   k.frames = sc.frames;  // for a CAN bus: the bus's, shared by its sensors
@@ -720,6 +720,11 @@ client::DeviceInfo Daemon::device_info(const Sensor& s) const {
   k.too_long = ec.too_long;
   k.ignored_motions = ec.ignored_motions;
   return d;
+}
+
+// The sensor's transport; nullptr once the sources are gone (stopping, or a failed reload).
+const drivers::SampleSource* Daemon::source_of(const Sensor& s) const {
+  return s.slot < sources_.size() ? sources_[s.slot]->source.get() : nullptr;
 }
 
 std::vector<client::DeviceInfo> Daemon::all_devices() const {

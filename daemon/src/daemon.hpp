@@ -71,6 +71,7 @@ class Daemon {
   void tick();
   void update_state(Sensor& s, std::chrono::steady_clock::time_point now);
   void wait_signal();
+  const drivers::SampleSource* source_of(const Sensor& s) const;
   proto::client::DeviceInfo device_info(const Sensor& s) const;
   std::vector<proto::client::DeviceInfo> all_devices() const;
   proto::client::AttRecord att_record(const Sensor& s) const;
