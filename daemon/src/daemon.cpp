@@ -102,6 +102,26 @@ Daemon::Daemon(boost::asio::io_context& io, DaemonOptions options, Config config
 
 Daemon::~Daemon() = default;
 
+// What a source reports, routed to the sensors of its slot (channel i = its i-th sensor).
+drivers::SampleSource::SampleHandler Daemon::sample_handler(std::size_t slot) {
+  return [this, slot](std::size_t channel, const est::RawSample& raw) {
+    const auto& list = sources_[slot]->sensors;
+    if (channel < list.size())
+      on_sample(*sensors_[list[channel]], raw);
+  };
+}
+
+drivers::SampleSource::StateHandler Daemon::state_handler(std::size_t slot) {
+  return [this, slot](drivers::LinkState st, const std::string& detail) {
+    for (std::size_t i : sources_[slot]->sensors)
+      on_link(*sensors_[i], st, detail);
+  };
+}
+
+drivers::SampleSource::DoneHandler Daemon::done_handler(std::size_t slot) {
+  return [this, slot](std::exception_ptr e) { on_source_done(slot, e); };
+}
+
 // The sensors and their sources, from config_. CAN sensors on one interface share a source
 // (two feet on one bus), as do sensors replayed from one candump log.
 void Daemon::build_sensors() {
@@ -152,23 +172,6 @@ void Daemon::build_sensors() {
     sensors_.push_back(std::move(sensor));
     const std::size_t si = s.index;
 
-    auto sample_to = [this](std::size_t slot) {
-      return [this, slot](std::size_t channel, const est::RawSample& raw) {
-        const auto& list = sources_[slot]->sensors;
-        if (channel < list.size())
-          on_sample(*sensors_[list[channel]], raw);
-      };
-    };
-    auto state_to = [this](std::size_t slot) {
-      return [this, slot](drivers::LinkState st, const std::string& detail) {
-        for (std::size_t i : sources_[slot]->sensors)
-          on_link(*sensors_[i], st, detail);
-      };
-    };
-    auto done_to = [this](std::size_t slot) {
-      return [this, slot](std::exception_ptr e) { on_source_done(slot, e); };
-    };
-
     std::string key;
     if (c.transport == Transport::kCan)
       key = "can:" + c.interface;
@@ -200,19 +203,19 @@ void Daemon::build_sensors() {
         slot.source = drivers::make_serial_source(
             io_, ser,
             c.protocol == "xbus" ? drivers::UartProtocol::kXbus : drivers::UartProtocol::kNative,
-            sample_to(s.slot), state_to(s.slot));
+            sample_handler(s.slot), state_handler(s.slot));
         break;
       }
       case Transport::kReplay: {
         drivers::ReplaySettings rs;
         rs.speed = c.speed;
         slot.source = drivers::make_csv_replay_source(io_, c.file, drivers::CsvReaderSettings{}, rs,
-                                                      sample_to(s.slot), done_to(s.slot));
+                                                      sample_handler(s.slot), done_handler(s.slot));
         break;
       }
       case Transport::kSim: {
-        auto src =
-            std::make_unique<drivers::SimSource>(io_, *sim, sample_to(s.slot), done_to(s.slot));
+        auto src = std::make_unique<drivers::SimSource>(io_, *sim, sample_handler(s.slot),
+                                                        done_handler(s.slot));
         if (!c.calibration_table) {
           s.calibrator = est::Calibrator(src->unit().counts_table(c.sim.calibration_temps_c));
           s.calibration_file.clear();
@@ -229,11 +232,6 @@ void Daemon::build_sensors() {
   for (auto& [slot, specs] : can_specs) {
     SourceSlot& sl = *sources_[slot];
     const SensorConfig& first = sensors_[sl.sensors.front()]->cfg;
-    auto deliver = [this, slot](std::size_t channel, const est::RawSample& raw) {
-      const auto& list = sources_[slot]->sensors;
-      if (channel < list.size())
-        on_sample(*sensors_[list[channel]], raw);
-    };
     try {
       if (first.transport == Transport::kCan) {
         drivers::SocketCanSettings cs;
@@ -241,11 +239,7 @@ void Daemon::build_sensors() {
         cs.fd = first.fd;
         sl.interface = first.interface;
         sl.source = drivers::make_socketcan_source(
-            io_, cs, specs, deliver,
-            [this, slot](drivers::LinkState st, const std::string& detail) {
-              for (std::size_t i : sources_[slot]->sensors)
-                on_link(*sensors_[i], st, detail);
-            },
+            io_, cs, specs, sample_handler(slot), state_handler(slot),
             [this, slot](const proto::CanFrame& f) {
               SourceSlot& s = *sources_[slot];
               if (s.candump.is_open())
@@ -254,9 +248,8 @@ void Daemon::build_sensors() {
       } else {
         drivers::ReplaySettings rs;
         rs.speed = first.speed;
-        sl.source = drivers::make_candump_replay_source(
-            io_, first.file, rs, specs, deliver,
-            [this, slot](std::exception_ptr e) { on_source_done(slot, e); });
+        sl.source = drivers::make_candump_replay_source(io_, first.file, rs, specs,
+                                                        sample_handler(slot), done_handler(slot));
       }
     } catch (const proto::ConfigError&) {
       throw;
@@ -277,19 +270,21 @@ void Daemon::build_sensors() {
   }
 }
 
+// record_dir/session<N>-<what>-<UTC start, to the second><ext>.
+std::filesystem::path Daemon::recording_path(const std::string& what, const std::string& ext,
+                                             double now_unix_s) const {
+  std::string name = "session" + std::to_string(session_) + "-" + what + "-" +
+                     client::iso_time(now_unix_s).substr(0, 19) + ext;
+  std::replace(name.begin(), name.end(), ':', '-');  // no ':' in file names
+  return std::filesystem::path(config_.record_dir) / name;
+}
+
 void Daemon::start_sensors() {
   const double now = unix_now();
   for (auto& sp : sensors_) {
     Sensor& s = *sp;
     if (!s.cfg.record)
       continue;
-    const std::string stamp = client::iso_time(now).substr(0, 19);
-    std::string name =
-        "session" + std::to_string(session_) + "-" + s.cfg.name + "-" + stamp + ".csv";
-    for (char& ch : name) {
-      if (ch == ':')
-        ch = '-';
-    }
     std::vector<std::string> comments{
         "gaitd " + std::string(kRelease) + " raw recording of sensor " + s.cfg.name + ", session " +
             std::to_string(session_) + ", started " + client::iso_time(now),
@@ -301,7 +296,7 @@ void Daemon::start_sensors() {
                          s.calibration_file);
     }
     try {
-      const std::filesystem::path file = std::filesystem::path(config_.record_dir) / name;
+      const std::filesystem::path file = recording_path(s.cfg.name, ".csv", now);
       if (s.calibration_file.empty()) {
         // The table in use (the simulator's, or a unit conversion) goes alongside.
         std::filesystem::path cal = file;
@@ -330,10 +325,7 @@ void Daemon::start_sensors() {
       record = record || sensors_[i]->cfg.record;
     if (!record)
       continue;
-    std::string name = "session" + std::to_string(session_) + "-" + slot->interface + "-" +
-                       client::iso_time(now).substr(0, 19) + ".log";
-    std::replace(name.begin(), name.end(), ':', '-');
-    slot->candump_path = (std::filesystem::path(config_.record_dir) / name).string();
+    slot->candump_path = recording_path(slot->interface, ".log", now).string();
     std::error_code ec;
     std::filesystem::create_directories(config_.record_dir, ec);
     slot->candump.open(slot->candump_path, std::ios::out | std::ios::trunc);
@@ -355,19 +347,23 @@ void Daemon::start_sensors() {
   }
 }
 
+// The samples the detector still holds: a stride they complete is kept. The recording is
+// flushed.
+void Daemon::finish_sensor(Sensor& s) {
+  const auto out = s.estimator.finish();
+  for (const est::StrideResult& r : out.strides)
+    on_stride(s, r);
+  if (s.recorder)
+    s.recorder->flush();
+}
+
 void Daemon::stop_sensors() {
   for (auto& slot : sources_) {
     if (slot->source)
       slot->source->stop();
   }
-  // The samples the detectors still hold: a stride completed by them is kept.
-  for (auto& sp : sensors_) {
-    const auto out = sp->estimator.finish();
-    for (const est::StrideResult& r : out.strides)
-      on_stride(*sp, r);
-    if (sp->recorder)
-      sp->recorder->flush();
-  }
+  for (auto& sp : sensors_)
+    finish_sensor(*sp);
   for (auto& slot : sources_) {
     if (slot->candump.is_open())
       slot->candump.flush();
@@ -595,14 +591,9 @@ void Daemon::on_source_done(std::size_t slot, std::exception_ptr e) {
       spdlog::error("{}: {}", s.cfg.name, why);
     else
       spdlog::info("{}: {} ({} samples)", s.cfg.name, why, s.samples);
-    // The samples the detector still holds.
-    const auto out = s.estimator.finish();
-    for (const est::StrideResult& r : out.strides)
-      on_stride(s, r);
+    finish_sensor(s);
     s.ended = true;
     s.detail = why;
-    if (s.recorder)
-      s.recorder->flush();
     update_state(s, Clock::now());
   }
 }

@@ -9,6 +9,7 @@
 #include <boost/asio/steady_timer.hpp>
 #include <chrono>
 #include <cstdint>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <optional>
@@ -60,7 +61,13 @@ class Daemon {
     std::map<std::size_t, double> last_att_t;  // per sensor: sensor time of the last ATT sent
   };
 
+  drivers::SampleSource::SampleHandler sample_handler(std::size_t slot);
+  drivers::SampleSource::StateHandler state_handler(std::size_t slot);
+  drivers::SampleSource::DoneHandler done_handler(std::size_t slot);
   void build_sensors();
+  std::filesystem::path recording_path(const std::string& what, const std::string& ext,
+                                       double now_unix_s) const;
+  void finish_sensor(Sensor& s);
   void start_sensors();
   void stop_sensors();
   void on_sample(Sensor& s, const est::RawSample& raw);
