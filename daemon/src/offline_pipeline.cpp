@@ -69,4 +69,9 @@ std::string counters_summary(const est::EstimatorCounters& c) {
   return out;
 }
 
+void write_summary(std::ostream& log, const std::string& head, const est::EstimatorCounters& c) {
+  const std::string counters = counters_summary(c);
+  log << head << (counters.empty() ? "" : "; ") << counters << '\n';
+}
+
 }  // namespace gaitd::offline

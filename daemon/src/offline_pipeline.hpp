@@ -47,4 +47,8 @@ class OfflinePipeline {
 // (samples and stride counts left out); empty when there are none.
 std::string counters_summary(const est::EstimatorCounters& c);
 
+// The one-line summary of a run on log: head, then "; " and counters_summary(c) when there
+// are conditions to report.
+void write_summary(std::ostream& log, const std::string& head, const est::EstimatorCounters& c);
+
 }  // namespace gaitd::offline

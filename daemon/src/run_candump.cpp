@@ -242,10 +242,7 @@ int run_candump(const OfflineOptions& o, std::ostream& log) {
        << p.valid_strides() << " valid, from " << c.samples << " samples (" << c.frames
        << " frames, " << c.decode_errors << " decode errors) at " << pipeline.rate_hz() << " Hz "
        << pipeline.how();
-  const std::string counters = counters_summary(p.counters());
-  if (!counters.empty())
-    line << "; " << counters;
-  log << line.str() << '\n';
+  write_summary(log, line.str(), p.counters());
   return 0;
 }
 

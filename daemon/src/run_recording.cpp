@@ -76,10 +76,7 @@ int run_recording(const OfflineOptions& o, std::ostream& log) {
   line << "gaitd-offline: " << input.name() << ": " << pipeline.strides() << " strides, "
        << pipeline.valid_strides() << " valid, from " << reader.samples_read() << " samples at "
        << settings.rate_hz << " Hz" << (o.rate_hz > 0.0 ? " (--rate)" : " (1/median time step)");
-  const std::string counters = counters_summary(pipeline.counters());
-  if (!counters.empty())
-    line << "; " << counters;
-  log << line.str() << '\n';
+  write_summary(log, line.str(), pipeline.counters());
   return 0;
 }
 

@@ -139,10 +139,7 @@ int run_simulation(const OfflineOptions& o, std::ostream& log) {
        << m.temp_c << " degC, " << m.quality_name << ", calibrated at "
        << temps_text(m.calibration_temps_c) << " degC: " << pipeline.strides() << " strides, "
        << pipeline.valid_strides() << " valid; " << metrics_text(metrics);
-  const std::string counters = counters_summary(pipeline.counters());
-  if (!counters.empty())
-    line << "; " << counters;
-  log << line.str() << '\n';
+  write_summary(log, line.str(), pipeline.counters());
   return 0;
 }
 
