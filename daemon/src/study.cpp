@@ -121,6 +121,7 @@ est::EstimatorSettings estimator_settings(const Variant& v, double rate_hz) {
     s.midpoint_rate = false;  // eq. (3) as written: ω_k held over [t_k, t_k+1]
     s.preroll_s = 0.0;
     s.settle_s = 0.0;
+    s.rest_bias = false;  // gaitd's; the simulated walk has no rest for it anyway
   }
   if (v.method == Method::kBoth5 || v.method == Method::kBoth3)
     s.detector = est::DetectorKind::kShoe;

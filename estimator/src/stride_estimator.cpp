@@ -77,6 +77,16 @@ std::string EstimatorSettings::validate() const {
     o << "stance_bias_max_sd_radps must be > 0\n";
   if (!(stance_bias_gain > 0.0 && stance_bias_gain <= 1.0))
     o << "stance_bias_gain must be in (0, 1]\n";
+  if (!(rest_bias_window_s > 0.0) || !std::isfinite(rest_bias_window_s))
+    o << "rest_bias_window_s must be > 0\n";
+  if (rate_hz > 0.0 && rest_bias_window_s * rate_hz < 2.0)
+    o << "rest_bias_window_s is shorter than two sample periods at rate_hz\n";
+  if (!(rest_bias_max_sd_radps > 0.0))
+    o << "rest_bias_max_sd_radps must be > 0\n";
+  if (!(rest_bias_max_radps > 0.0))
+    o << "rest_bias_max_radps must be > 0\n";
+  if (!(rest_bias_max_tilt_rad > 0.0))
+    o << "rest_bias_max_tilt_rad must be > 0\n";
   const std::string g = gyro_detector.validate();
   if (!g.empty())
     o << g << '\n';
@@ -103,6 +113,7 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
                                     min_still_n_ - 1);
   preroll_n_ = static_cast<std::size_t>(std::round(s_.preroll_s * s_.rate_hz));
   bias_min_n_ = samples_for(s_.stance_bias_min_s, s_.rate_hz);
+  rest_window_n_ = std::max<std::size_t>(2, samples_for(s_.rest_bias_window_s, s_.rate_hz));
   max_seg_n_ =
       samples_for(s_.max_swing_s, s_.rate_hz) * static_cast<std::size_t>(s_.cycles_per_update) + 1;
   end_n_ = std::max(min_still_n_, samples_for(s_.end_still_s, s_.rate_hz));
@@ -236,6 +247,9 @@ void StrideEstimator::begin_stance(const Buffered& b, bool use_accel, bool emitt
   w_sum_.setZero();
   w_sq_sum_.setZero();
   w_count_ = 0;
+  rest_window_ = RestWindow{};
+  rest_w_sum_.setZero();
+  rest_count_ = 0;
   recent_.clear();
   stance_onset_t_ = b.s.t_s;
   stance_reasons_ = 0;
@@ -253,15 +267,22 @@ void StrideEstimator::add_to_stance(const Buffered& b, bool use_accel, bool emit
     return;
   const StanceEntry& old = recent_.front();
   track_stance(old.b.s, old.use_accel);
+  // Held values (bad samples) and saturated ones say nothing about the bias.
+  const bool clean = (old.b.s.flags & (kNonFinite | kMissingChannel | kSaturated)) == 0;
   if (old.use_accel) {
     f_sum_ += old.b.s.f_b;
     ++f_count_;
-    // Held values (bad samples) and saturated ones say nothing about the bias.
-    if (s_.stance_bias && (old.b.s.flags & (kNonFinite | kMissingChannel | kSaturated)) == 0) {
+    if (s_.stance_bias && clean) {
       w_sum_ += old.b.s.omega_b;
       w_sq_sum_ += old.b.s.omega_b.cwiseAbs2();
       ++w_count_;
     }
+  }
+  if (s_.rest_bias) {
+    if (old.use_accel && clean)
+      add_rest_sample(old.b.s);
+    else
+      rest_window_ = RestWindow{};  // a rest window is unbroken
   }
   if (!old.emitted)
     emit_stance_point(old.b);
@@ -305,7 +326,7 @@ void StrideEstimator::on_moving_in_stance(const Buffered& b) {
 // Heel-off: align on the foot-flat's mean accelerometer and start the interval at k = 0, the
 // oldest of the recent foot-flat samples.
 void StrideEstimator::start_motion() {
-  if (s_.stance_bias)
+  if (!(s_.rest_bias && update_rest_bias()) && s_.stance_bias)
     update_gyro_bias();
   if (s_.stance_accel_gain)
     update_accel_gain();
@@ -365,6 +386,44 @@ void StrideEstimator::update_gyro_bias() {
   b_known_ = true;
   ++counters_.bias_updates;
   std::visit([&](auto& d) { d.set_gyro_bias(b_hat_); }, detector_);
+}
+
+// rest_bias: a settled foot-flat sample into the current window; a full window is judged.
+void StrideEstimator::add_rest_sample(const ImuSample& s) {
+  RestWindow& r = rest_window_;
+  r.w_sum += s.omega_b;
+  r.w_sq_sum += s.omega_b.cwiseAbs2();
+  (2 * r.n < rest_window_n_ ? r.f_first : r.f_second) += s.f_b;
+  if (++r.n < rest_window_n_)
+    return;
+  const double n = static_cast<double>(r.n);
+  const Eigen::Vector3d mean = r.w_sum / n;
+  const Eigen::Vector3d var = ((r.w_sq_sum - n * mean.cwiseAbs2()) / (n - 1.0)).cwiseMax(0.0);
+  const double cos_tilt = r.f_first.normalized().dot(r.f_second.normalized());
+  const bool rest = mean.allFinite() && var.allFinite() &&
+                    var.maxCoeff() <= s_.rest_bias_max_sd_radps * s_.rest_bias_max_sd_radps &&
+                    mean.cwiseAbs().maxCoeff() <= s_.rest_bias_max_radps &&
+                    cos_tilt >= std::cos(s_.rest_bias_max_tilt_rad);
+  if (rest) {
+    rest_w_sum_ += r.w_sum;
+    rest_count_ += r.n;
+    ++counters_.rest_windows;
+  } else {
+    ++counters_.rest_windows_rejected;
+  }
+  r = RestWindow{};
+}
+
+// rest_bias: the foot-flat ending at this heel-off had rest windows; their mean rate is the
+// bias. False when it had none.
+bool StrideEstimator::update_rest_bias() {
+  if (rest_count_ == 0)
+    return false;
+  b_hat_ = rest_w_sum_ / static_cast<double>(rest_count_);
+  b_known_ = true;
+  ++counters_.rest_bias_updates;
+  std::visit([&](auto& d) { d.set_gyro_bias(b_hat_); }, detector_);
+  return true;
 }
 
 // The same foot-flat: |f| = g at rest gives the accelerometer's gain.

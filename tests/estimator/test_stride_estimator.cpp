@@ -5,6 +5,10 @@
 
 #include <cmath>
 #include <limits>
+#include <random>
+#include <vector>
+
+#include <Eigen/Geometry>
 
 #include "sim_run.hpp"
 
@@ -200,8 +204,118 @@ TEST(StanceCalibration, AccelerometerGainFromGravity) {
   EXPECT_LT(gained.metrics.rmse_d_m, 0.5 * plain.metrics.rmse_d_m);
 }
 
-// Without SLERP the heading drifts from stride to stride; the paper's straight walk assumes
-// it zero at each alignment.
+// Gyro bias from rest. A subject stands still for `stand_s` (the gyro reading `bias` plus
+// white noise, the foot turning about its x axis at `roll_radps`), then walks the paper's
+// straight 1.10 m strides for 20 s with the same bias on the gyro.
+struct RestRun {
+  std::vector<StrideResult> strides;
+  EstimatorCounters counters;
+  Eigen::Vector3d bias_hat{0, 0, 0};
+  bool bias_known = false;
+};
+
+RestRun run_rest(const EstimatorSettings& base, const Eigen::Vector3d& bias, double stand_s,
+                 double roll_radps = 0.0) {
+  sim::TrajectorySettings ts;
+  ts.duration_s = 20.0;
+  const sim::Trajectory traj(ts);
+  EstimatorSettings es = base;
+  es.rate_hz = ts.rate_hz;
+  StrideEstimator est(es);
+  RestRun out;
+  auto take = [&out](const StrideEstimator::Output& o) {
+    out.strides.insert(out.strides.end(), o.strides.begin(), o.strides.end());
+  };
+  const Eigen::Vector3d f0 = traj.at(0.0).f_b;
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.3 * kDeg);
+  const int n_stand = static_cast<int>(std::lround(stand_s * ts.rate_hz));
+  // The stand ends in the attitude the walk starts in: the roll ends at zero.
+  for (int k = 0; k < n_stand; ++k) {
+    const double t = k / ts.rate_hz;
+    const double angle = roll_radps * (t - stand_s);
+    ImuSample s;
+    s.t_s = t;
+    s.omega_b = Eigen::Vector3d(roll_radps, 0, 0) + bias +
+                Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+    s.f_b = Eigen::AngleAxisd(-angle, Eigen::Vector3d::UnitX()) * f0;
+    s.temp_c = 25.0;
+    take(est.feed(s));
+  }
+  for (const sim::TruthSample& x : traj.samples()) {
+    ImuSample s;
+    s.t_s = stand_s + x.t_s;
+    s.omega_b = x.omega_b + bias;
+    s.f_b = x.f_b;
+    s.temp_c = 25.0;
+    take(est.feed(s));
+  }
+  take(est.finish());
+  out.counters = est.counters();
+  out.bias_hat = est.gyro_bias();
+  out.bias_known = est.gyro_bias_known();
+  return out;
+}
+
+double total_heading_deg(const std::vector<StrideResult>& strides) {
+  double sum = 0.0;
+  for (const StrideResult& s : strides)
+    sum += s.heading_change_rad / kDeg;
+  return sum;
+}
+
+const Eigen::Vector3d kRestBias = Eigen::Vector3d(0.4, -0.3, 0.6) * kDeg;  // rad/s
+
+// Three seconds of standing give the bias; without it the straight walk's heading drifts.
+TEST(RestBias, StandingStillGivesTheGyroBias) {
+  const RestRun run = run_rest({}, kRestBias, 3.0);
+  ASSERT_TRUE(run.bias_known);
+  EXPECT_EQ(run.counters.rest_bias_updates, 1u);  // the walk's foot-flats are shorter than 1 s
+  EXPECT_GE(run.counters.rest_windows, 2u);
+  for (int i = 0; i < 3; ++i)
+    EXPECT_NEAR(run.bias_hat[i], kRestBias[i], 0.03 * kDeg) << "axis " << i;
+  EstimatorSettings off;
+  off.rest_bias = false;
+  const RestRun plain = run_rest(off, kRestBias, 3.0);
+  EXPECT_FALSE(plain.bias_known);
+  ASSERT_GE(run.strides.size(), 10u);
+  ASSERT_EQ(plain.strides.size(), run.strides.size());
+  // The walk is straight: the heading turned by the bias about the vertical over ~17 s of
+  // motion, several degrees, is gone with the estimate.
+  EXPECT_GT(std::abs(total_heading_deg(plain.strides)), 3.0);
+  EXPECT_LT(std::abs(total_heading_deg(run.strides)), 0.3);
+}
+
+// Less than one window of standing is no rest (the stand goes on into the walk's first
+// foot-flat; together they are shorter than the 1 s window).
+TEST(RestBias, ShortStandIsNotRest) {
+  const RestRun run = run_rest({}, kRestBias, 0.3);
+  EXPECT_FALSE(run.bias_known);
+  EXPECT_EQ(run.counters.rest_windows, 0u);
+}
+
+// A foot rolling steadily at 1.5 °/s: quiet, under the largest mean rate, but the
+// accelerometer sees it tilt, so it is not taken for a bias.
+TEST(RestBias, ASlowlyRollingFootIsNotRest) {
+  const RestRun run = run_rest({}, Eigen::Vector3d::Zero(), 3.0, 1.5 * kDeg);
+  EXPECT_FALSE(run.bias_known);
+  EXPECT_EQ(run.counters.rest_windows, 0u);
+  EXPECT_GE(run.counters.rest_windows_rejected, 2u);
+  // With the tilt gate opened wide it would be (the gate is what rejects it).
+  EstimatorSettings wide;
+  wide.rest_bias_max_tilt_rad = 5.0 * kDeg;
+  const RestRun fooled = run_rest(wide, Eigen::Vector3d::Zero(), 3.0, 1.5 * kDeg);
+  ASSERT_TRUE(fooled.bias_known);
+  EXPECT_NEAR(fooled.bias_hat.x(), 1.5 * kDeg, 0.05 * kDeg);
+}
+
+// The paper's simulated walk has no rest: nothing changes there.
+TEST(RestBias, WalkingFootFlatsAreNotRest) {
+  const auto run = run_sim({}, ImuQuality::kNoiseless, 25.0, kModel.table({25.0}), {});
+  EXPECT_EQ(run.counters.rest_windows, 0u);
+  EXPECT_EQ(run.counters.rest_bias_updates, 0u);
+}
+
 // Real feet turn on the ground in a turn. The paper's alignment (mean specific force,
 // heading carried over) loses that turn; the tracked alignment carries it with the gyro.
 TEST(StanceAlignmentTest, TrackedAlignmentKeepsTheTurnOnTheStanceFoot) {

@@ -98,6 +98,22 @@ struct EstimatorSettings {
   double stance_bias_min_s = 0.10;         // settled foot-flat time needed for an estimate, s
   double stance_bias_max_sd_radps = 0.10;  // largest SD of the rate per axis (5.7 °/s), rad/s
   double stance_bias_gain = 0.5;           // weight of a new estimate in (0, 1]; the first is 1
+  // Gyro bias from rest (on by default): a subject standing still gives the best view of the
+  // bias there is, and a calibration table cannot know a unit's turn-on bias. The settled
+  // samples of a foot-flat are cut into consecutive windows of rest_bias_window_s; a window
+  // is rest when its rate spreads by at most rest_bias_max_sd_radps per axis, its mean rate
+  // is at most rest_bias_max_radps (larger is motion, not bias), and the tilt the
+  // accelerometer sees between its two halves is at most rest_bias_max_tilt_rad (a foot
+  // rolling slowly is not at rest; this gate does not lean on the gyro). At heel-off the
+  // mean rate of the foot-flat's rest windows replaces the bias estimate (o_g of eq. 10):
+  // it is subtracted from the rate through the following motions and foot-flats and from
+  // the detector's input, until the next rest. Walking foot-flats (under 0.7 s) are shorter
+  // than a window and leave it alone; where rest and stance_bias both apply, rest wins.
+  bool rest_bias = true;
+  double rest_bias_window_s = 1.0;                  // length of a rest window, s
+  double rest_bias_max_sd_radps = 2.0 * kDegToRad;  // largest SD of the rate per axis, rad/s
+  double rest_bias_max_radps = 2.0 * kDegToRad;     // largest mean rate per axis, rad/s
+  double rest_bias_max_tilt_rad = 0.5 * kDegToRad;  // largest tilt between the halves, rad
   // In-use accelerometer gain (after Lötters et al. 1998, also proposed in §4): at rest |f|
   // is g, so the same foot-flats give the gain g / |mean f| applied to the specific force
   // through the coming motion (blended with stance_bias_gain; a foot-flat whose |mean f|
@@ -127,10 +143,13 @@ struct EstimatorCounters {
   std::uint64_t time_jumps = 0;
   std::uint64_t missing_channel = 0;
   std::uint64_t too_long = 0;
-  std::uint64_t ignored_motions = 0;  // motions shorter than min_motion_s
-  std::uint64_t bias_updates = 0;     // foot-flats that updated the gyro bias (stance_bias)
-  std::uint64_t bias_rejected = 0;    // foot-flats too short or not still enough for it
-  std::uint64_t gain_updates = 0;     // foot-flats that updated the accelerometer gain
+  std::uint64_t ignored_motions = 0;        // motions shorter than min_motion_s
+  std::uint64_t bias_updates = 0;           // foot-flats that updated the gyro bias (stance_bias)
+  std::uint64_t bias_rejected = 0;          // foot-flats too short or not still enough for it
+  std::uint64_t gain_updates = 0;           // foot-flats that updated the accelerometer gain
+  std::uint64_t rest_bias_updates = 0;      // foot-flats with rest that set the gyro bias
+  std::uint64_t rest_windows = 0;           // rest windows found (rest_bias)
+  std::uint64_t rest_windows_rejected = 0;  // full windows that were not rest
 };
 
 class StrideEstimator {
@@ -209,6 +228,8 @@ class StrideEstimator {
   void start_tracking(const Quaternion& q, double known_t);
   void track_stance(const ImuSample& s, bool use_accel);
   void update_gyro_bias();
+  void add_rest_sample(const ImuSample& s);
+  bool update_rest_bias();
   void update_accel_gain();
 
   EstimatorSettings s_;
@@ -235,6 +256,18 @@ class StrideEstimator {
   Eigen::Vector3d w_sq_sum_{0, 0, 0};
   std::size_t w_count_ = 0;
   std::size_t bias_min_n_ = 1;
+  // rest_bias: the window being filled, and the sum over the foot-flat's rest windows.
+  struct RestWindow {
+    Eigen::Vector3d w_sum{0, 0, 0};
+    Eigen::Vector3d w_sq_sum{0, 0, 0};
+    Eigen::Vector3d f_first{0, 0, 0};   // specific force summed over the first half
+    Eigen::Vector3d f_second{0, 0, 0};  // and the second
+    std::size_t n = 0;
+  };
+  RestWindow rest_window_;
+  std::size_t rest_window_n_ = 2;
+  Eigen::Vector3d rest_w_sum_{0, 0, 0};
+  std::size_t rest_count_ = 0;
   Eigen::Vector3d b_hat_{0, 0, 0};  // estimated gyro bias, rad/s
   bool b_known_ = false;
   Eigen::Vector3d b_int_{0, 0, 0};  // the bias subtracted in the current interval, rad/s
