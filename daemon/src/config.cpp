@@ -83,6 +83,11 @@ constexpr auto kEstimatorKeys = std::to_array<std::string_view>({"detector",
                                                                  "stance_bias_max_sd_dps",
                                                                  "stance_bias_gain",
                                                                  "stance_accel_gain",
+                                                                 "rest_bias",
+                                                                 "rest_bias_window_s",
+                                                                 "rest_bias_max_sd_dps",
+                                                                 "rest_bias_max_dps",
+                                                                 "rest_bias_max_tilt_deg",
                                                                  "gyro_detector",
                                                                  "shoe"});
 constexpr auto kGyroDetectorKeys =
@@ -530,6 +535,14 @@ class Reader {
       s.stance_bias_max_sd_radps = sd_dps * kDeg;
     opt_number(t, p, "stance_bias_gain", &s.stance_bias_gain, Bound::kPositive);
     opt_bool(t, p, "stance_accel_gain", &s.stance_accel_gain);
+    opt_bool(t, p, "rest_bias", &s.rest_bias);
+    opt_number(t, p, "rest_bias_window_s", &s.rest_bias_window_s, Bound::kPositive);
+    if (opt_number(t, p, "rest_bias_max_sd_dps", &sd_dps, Bound::kPositive))
+      s.rest_bias_max_sd_radps = sd_dps * kDeg;
+    if (opt_number(t, p, "rest_bias_max_dps", &sd_dps, Bound::kPositive))
+      s.rest_bias_max_radps = sd_dps * kDeg;
+    if (opt_number(t, p, "rest_bias_max_tilt_deg", &sd_dps, Bound::kPositive))
+      s.rest_bias_max_tilt_rad = sd_dps * kDeg;
 
     if (const toml::table* g = opt_table(t, p, "gyro_detector")) {
       const std::string gp = "estimator.gyro_detector";

@@ -101,6 +101,7 @@ class Parser {
     o_.settings.gyro_detector.axis = gyro_axis_ == "x" ? 0 : gyro_axis_ == "y" ? 1 : 2;
     o_.settings.slerp = !no_slerp_;
     o_.settings.midpoint_rate = !no_midpoint_rate_;
+    o_.settings.rest_bias = !no_rest_bias_;
     o_.settings.stance_alignment =
         stance_alignment_ == "mean" ? est::StanceAlignment::kMean : est::StanceAlignment::kTracked;
     o_.sim.quality = *est::sim::parse_quality(o_.sim.quality_name);  // checked by IsMember
@@ -365,6 +366,18 @@ class Parser {
             "estimate");
     setting("--stance-bias-gain", &s.stance_bias_gain, 1.0, "",
             "--stance-bias, --stance-accel-gain: weight of a new foot-flat's estimate, (0, 1]");
+    app_.add_flag("--no-rest-bias", no_rest_bias_,
+                  "Do not take the gyro bias from rest (windows of still foot-flat with no "
+                  "tilt change)")
+        ->group(kEstimator);
+    setting("--rest-bias-window", &s.rest_bias_window_s, 1.0, "s",
+            "Rest windows for the gyro bias: their length, s");
+    setting("--rest-bias-max-sd", &s.rest_bias_max_sd_radps, kDeg, "deg/s",
+            "A rest window's rate spreads by at most this per axis");
+    setting("--rest-bias-max-rate", &s.rest_bias_max_radps, kDeg, "deg/s",
+            "A rest window's mean rate is at most this per axis (larger is motion, not bias)");
+    setting("--rest-bias-max-tilt", &s.rest_bias_max_tilt_rad, kDeg, "deg",
+            "A rest window's tilt between its halves, from the accelerometer, is at most this");
     app_.add_flag("--stance-accel-gain", s.stance_accel_gain,
                   "At every foot-flat, scale the specific force by g / |mean f| (a scale error "
                   "common to the accelerometer's axes)")
@@ -434,6 +447,7 @@ class Parser {
   std::string gyro_axis_ = "y";
   bool no_slerp_ = false;
   bool no_midpoint_rate_ = false;
+  bool no_rest_bias_ = false;
   std::string stance_alignment_ = "tracked";
 };
 

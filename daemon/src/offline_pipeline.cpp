@@ -75,6 +75,9 @@ std::string counters_summary(const est::EstimatorCounters& c) {
       {"missing_channel", c.missing_channel},
       {"too_long", c.too_long},
       {"ignored_motions", c.ignored_motions},
+      {"rest_bias_updates", c.rest_bias_updates},
+      {"rest_windows", c.rest_windows},
+      {"rest_windows_rejected", c.rest_windows_rejected},
   };
   std::string out;
   for (const auto& [name, value] : items) {

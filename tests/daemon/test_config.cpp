@@ -106,6 +106,11 @@ void expect_default_estimator(const est::EstimatorSettings& a, double tol = 0.0)
   EXPECT_NEAR(a.stance_bias_max_sd_radps, d.stance_bias_max_sd_radps, tol);
   EXPECT_EQ(a.stance_bias_gain, d.stance_bias_gain);
   EXPECT_EQ(a.stance_accel_gain, d.stance_accel_gain);
+  EXPECT_EQ(a.rest_bias, d.rest_bias);
+  EXPECT_EQ(a.rest_bias_window_s, d.rest_bias_window_s);
+  EXPECT_NEAR(a.rest_bias_max_sd_radps, d.rest_bias_max_sd_radps, tol);
+  EXPECT_NEAR(a.rest_bias_max_radps, d.rest_bias_max_radps, tol);
+  EXPECT_NEAR(a.rest_bias_max_tilt_rad, d.rest_bias_max_tilt_rad, tol);
   EXPECT_EQ(a.zero_heading, d.zero_heading);
   EXPECT_EQ(a.gyro_detector.axis, d.gyro_detector.axis);
   EXPECT_NEAR(a.gyro_detector.still_threshold_radps, d.gyro_detector.still_threshold_radps, tol);
@@ -160,7 +165,7 @@ TEST(ConfigExample, ParsesWithTheDocumentedDefaults) {
   expect_default_daemon(c);
   expect_default_estimator(c.estimator);
   expect_feet(c);
-  EXPECT_EQ(c.sensors[0].line, 115U);  // its [[sensor]] header
+  EXPECT_EQ(c.sensors[0].line, 127U);  // its [[sensor]] header
 }
 
 // Every "#key = value" line of the example, uncommented, gives the same configuration: the
@@ -177,7 +182,7 @@ TEST_F(ConfigTest, ExampleDefaultsUncommentedAreTheDefaults) {
     }
     uncommented += line + "\n";
   }
-  EXPECT_EQ(n, 11 + 23 + 3 + 5 + 6);  // [daemon], [estimator], its two tables, left_foot
+  EXPECT_EQ(n, 11 + 28 + 3 + 5 + 6);  // [daemon], [estimator], its two tables, left_foot
   const Config c = parse(uncommented);
   expect_default_daemon(c);
   expect_default_estimator(c.estimator, 1e-5);  // deg/s written with 6 digits
