@@ -518,6 +518,7 @@ def evaluate_xio(args, binary, workdir, key, name):
     p = traj[:, 5:7]
     err_mm = float(np.hypot(*(p[-1] - p[0]))) * 1000.0 if len(p) else None
     dist = float(sum(s["length_m"] for s in strides))
+    drift_deg, drift_err_mm = best_heading_drift(p)
     rate_used = re.search(r"at ([0-9.]+) Hz", summary)
     res = {
         "samples": int(t.size), "duration_s": float(t[-1] - t[0]),
@@ -531,11 +532,36 @@ def evaluate_xio(args, binary, workdir, key, name):
         "final_error_mm": err_mm,
         "error_percent": err_mm / 10.0 / dist if dist > 0 and err_mm is not None else None,
         "heading_change_deg": float(sum(s.get("heading_change_deg", 0.0) for s in strides)),
+        "closing_drift_deg": drift_deg,
+        "closing_drift_error_mm": drift_err_mm,
         "trajectory_rows": int(traj.shape[0]),
         "trajectory_time_steps_back": int(np.count_nonzero(np.diff(traj[:, 0]) < 0)),
     }
     return res, {"summary": summary.replace(workdir + os.sep, ""), "strides": strides,
                  "traj": traj, "source": src}
+
+
+def best_heading_drift(p):
+    """A diagnostic, not a correction: the heading drift, growing linearly with the distance
+    along the path, whose removal closes the loop best, and the end error left after it.
+    Heading drift moves the end point; a scale error in stride length does not (a scaled
+    closed loop is closed), so what this cannot remove is the part of the error that no
+    heading drift of this shape explains (within-stride errors, uneven length errors)."""
+    if len(p) < 2:
+        return None, None
+    step = np.diff(p, axis=0)
+    s = np.concatenate([[0.0], np.cumsum(np.hypot(*step.T))])[:-1] + np.hypot(*step.T) / 2
+    total = s[-1] + np.hypot(*step[-1]) / 2
+    best = (None, None)
+    for deg in np.arange(-10.0, 10.0001, 0.05):
+        a = -np.deg2rad(deg) * s / total
+        c, sn = np.cos(a), np.sin(a)
+        end = np.array([(c * step[:, 0] - sn * step[:, 1]).sum(),
+                        (sn * step[:, 0] + c * step[:, 1]).sum()])
+        err = float(np.hypot(*end)) * 1000.0
+        if best[1] is None or err < best[1]:
+            best = (float(deg), err)
+    return best
 
 
 def report_xio(key, r, det):
@@ -553,6 +579,10 @@ def report_xio(key, r, det):
         ["final horizontal position error", f"{fmt(r['final_error_mm'], '.0f')} mm"],
         ["error / distance walked", f"{fmt(r['error_percent'], '.2f')} %"],
         ["total heading change (sum over strides)", f"{r['heading_change_deg']:+.1f}°"],
+        ["diagnostic: heading drift (linear in distance) that closes the loop best",
+         f"{fmt(r['closing_drift_deg'], '+.2f')}° over the walk"],
+        ["diagnostic: final error left after removing that drift",
+         f"{fmt(r['closing_drift_error_mm'], '.0f')} mm"],
     ]
     out = [f"## x-io {title}: {os.path.basename(det['source'])}", "",
            f"- `{det['summary']}`", "", md_table(["figure", "value"], rows), ""]
@@ -589,6 +619,11 @@ def report_summary(s):
          loop(xl, "error_percent", ".2f"), "x-io's own ≈ 0.3 / 0.7 (of ~25 / ~60 m)"],
         ["total heading change, °", na, loop(xs, "heading_change_deg", "+.1f"),
          loop(xl, "heading_change_deg", "+.1f"), "±360 for one loop"],
+        ["heading drift that best closes the loop, ° (diagnostic)", na,
+         loop(xs, "closing_drift_deg", "+.2f"), loop(xl, "closing_drift_deg", "+.2f"), ""],
+        ["final error after removing it, mm (diagnostic)", na,
+         loop(xs, "closing_drift_error_mm", ".0f"), loop(xl, "closing_drift_error_mm", ".0f"),
+         "what no heading drift explains"],
     ]
     return "\n".join(["## Summary", "",
                       md_table(["figure", "gaitmap (both feet)", "x-io short", "x-io long",
