@@ -73,12 +73,6 @@ bool looks_numeric(std::string_view field) {
   return !field.empty() && r.ptr == field.data() + field.size();
 }
 
-std::string format_number(double x) {
-  std::array<char, 32> buf{};
-  const auto r = std::to_chars(buf.data(), buf.data() + buf.size(), x);
-  return std::string(buf.data(), r.ptr);
-}
-
 std::string quoted(std::string_view s) {
   constexpr std::size_t kMax = 40;
   if (s.size() > kMax)
@@ -170,7 +164,8 @@ void CsvSampleReader::assign_role(std::size_t column, std::string_view name) {
   }
 }
 
-double CsvSampleReader::parse_number(std::string_view field, std::size_t column) const {
+double CsvSampleReader::parse_number(std::string_view field, std::size_t column,
+                                     bool finite_only) const {
   const std::string_view text = trim(field);
   std::string_view digits = text;
   if (!digits.empty() && digits.front() == '+')
@@ -185,7 +180,7 @@ double CsvSampleReader::parse_number(std::string_view field, std::size_t column)
   if (r.ec != std::errc() || r.ptr != digits.data() + digits.size()) {
     fail("column " + names_[column] + ": " + quoted(text) + " is not a number");
   }
-  if (!std::isfinite(x)) {
+  if (finite_only && !std::isfinite(x)) {
     fail("column " + names_[column] + ": " + quoted(text) + " is not a finite number");
   }
   return x;
@@ -215,28 +210,28 @@ void CsvSampleReader::parse_fields(est::RawSample& out) {
       case Role::kIgnore:
         break;
       case Role::kTime:
-        out.t_s = parse_number(field, i);
+        out.t_s = parse_number(field, i, true);
         break;
       case Role::kGx:
-        out.gyro.x() = parse_number(field, i);
+        out.gyro.x() = parse_number(field, i, false);
         break;
       case Role::kGy:
-        out.gyro.y() = parse_number(field, i);
+        out.gyro.y() = parse_number(field, i, false);
         break;
       case Role::kGz:
-        out.gyro.z() = parse_number(field, i);
+        out.gyro.z() = parse_number(field, i, false);
         break;
       case Role::kAx:
-        out.accel.x() = parse_number(field, i);
+        out.accel.x() = parse_number(field, i, false);
         break;
       case Role::kAy:
-        out.accel.y() = parse_number(field, i);
+        out.accel.y() = parse_number(field, i, false);
         break;
       case Role::kAz:
-        out.accel.z() = parse_number(field, i);
+        out.accel.z() = parse_number(field, i, false);
         break;
       case Role::kTemp:
-        out.temp_c = parse_number(field, i);
+        out.temp_c = parse_number(field, i, false);
         break;
       case Role::kCounter:
         out.counter = parse_counter(field, i);
@@ -258,17 +253,12 @@ bool CsvSampleReader::next(est::RawSample& out) {
   parse_fields(out);
   if (!uses_time_column())
     out.t_s = static_cast<double>(samples_) / settings_.fixed_rate_hz;
-  if (have_prev_ && out.t_s < prev_t_) {
-    fail("time goes backwards: " + format_number(out.t_s) + " s after " + format_number(prev_t_) +
-         " s");
-  }
   out.has_temp = has_temp();
   out.has_counter = has_counter();
   if (out.has_counter && have_prev_ && out.counter != prev_counter_ + 1u) {
     out.flags |= est::kCounterGap;
   }
   have_prev_ = true;
-  prev_t_ = out.t_s;
   prev_counter_ = out.counter;
   ++samples_;
   return true;

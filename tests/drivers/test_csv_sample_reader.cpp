@@ -3,6 +3,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -164,11 +166,21 @@ TEST(CsvSampleReader, NonNumericFieldNamesColumnAndText) {
                "walk.csv:2: column gyro_x: '0x10' is not a number");
 }
 
-TEST(CsvSampleReader, NonFiniteFieldIsAnError) {
-  EXPECT_STREQ(error_of(kHeader + "0,1,2,3,4,5,6\n0.1,nan,2,3,4,5,6\n").what(),
-               "walk.csv:3: column gyro_x: 'nan' is not a finite number");
-  EXPECT_STREQ(error_of(kHeader + "0,1,2,3,4,5,-inf\n").what(),
-               "walk.csv:2: column acc_z: '-inf' is not a finite number");
+// NaN and infinity in a sensor or temperature column are sensor data, wrong but well formed:
+// passed on for the calibration to flag (non_finite) and the stride to be invalid. In the
+// time column they are an error: the sample cannot be placed.
+TEST(CsvSampleReader, NonFiniteSensorValuesArePassedOnNonFiniteTimeIsAnError) {
+  const auto v = read_all(
+      "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z,temp_c\n"
+      "0,nan,2,3,4,5,-inf,25\n0.005,1,Infinity,3,4,5,6,NaN\n");
+  ASSERT_EQ(v.size(), 2u);
+  EXPECT_TRUE(std::isnan(v[0].gyro.x()));
+  EXPECT_EQ(v[0].accel.z(), -std::numeric_limits<double>::infinity());
+  EXPECT_EQ(v[1].gyro.y(), std::numeric_limits<double>::infinity());
+  EXPECT_TRUE(std::isnan(v[1].temp_c));
+  EXPECT_EQ(v[1].accel.z(), 6.0);
+  EXPECT_STREQ(error_of(kHeader + "0,1,2,3,4,5,6\nnan,1,2,3,4,5,6\n").what(),
+               "walk.csv:3: column time_s: 'nan' is not a finite number");
   EXPECT_STREQ(error_of(kHeader + "Infinity,1,2,3,4,5,6\n").what(),
                "walk.csv:2: column time_s: 'Infinity' is not a finite number");
 }
@@ -180,11 +192,12 @@ TEST(CsvSampleReader, WrongFieldCount) {
                "walk.csv:2: expected 7 fields as in the header, found 8");
 }
 
-TEST(CsvSampleReader, TimeGoingBackwards) {
-  const proto::InputError e =
-      error_of(kHeader + "0.010,0,0,0,0,0,0\n0.015,0,0,0,0,0,0\n\n0.0125,0,0,0,0,0,0\n");
-  EXPECT_EQ(e.line(), 5u);
-  EXPECT_STREQ(e.what(), "walk.csv:5: time goes backwards: 0.0125 s after 0.015 s");
+// Time going backwards is passed on too: the estimator counts it (time_backwards) and the
+// stride it falls in is invalid.
+TEST(CsvSampleReader, TimeGoingBackwardsIsPassedOn) {
+  const auto v = read_all(kHeader + "0.010,0,0,0,0,0,0\n0.015,0,0,0,0,0,0\n\n0.0125,0,0,0,0,0,0\n");
+  ASSERT_EQ(v.size(), 3u);
+  EXPECT_EQ(v[2].t_s, 0.0125);
 }
 
 TEST(CsvSampleReader, BadRateIsAConfigError) {

@@ -36,7 +36,9 @@ class CsvSampleReader {
 
   // Reads the next sample into out; returns false at the end of the input. Throws
   // proto::InputError for a line that cannot be used: wrong field count, a field that is not
-  // a finite number, time going backwards (equal time stamps are allowed).
+  // a number, a time that is not finite. Wrong but well-formed sensor data is passed on for
+  // the calibration and the estimator to flag and count: NaN or infinity in a sensor or
+  // temperature column, time going backwards or jumping.
   // Sets RawSample::has_temp / has_counter when the columns exist, and kCounterGap when the
   // counter does not follow the previous sample's (modulo 2^32).
   bool next(est::RawSample& out);
@@ -57,7 +59,8 @@ class CsvSampleReader {
   void read_header();
   void assign_role(std::size_t column, std::string_view name);
   [[noreturn]] void fail(const std::string& message) const;
-  double parse_number(std::string_view field, std::size_t column) const;
+  // finite_only: NaN and infinity are errors (the time column); otherwise they are values.
+  double parse_number(std::string_view field, std::size_t column, bool finite_only) const;
   std::uint32_t parse_counter(std::string_view field, std::size_t column) const;
   void parse_fields(est::RawSample& out);
 
@@ -74,7 +77,6 @@ class CsvSampleReader {
   std::size_t col_counter_ = kNone;
 
   bool have_prev_ = false;
-  double prev_t_ = 0.0;
   std::uint32_t prev_counter_ = 0;
 };
 
