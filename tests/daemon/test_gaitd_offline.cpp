@@ -181,10 +181,10 @@ TEST_F(GaitdOffline, BadInputNamesFileAndLine) {
                        ":4: column gyro_y: 'zero' is not a number\n");
   EXPECT_TRUE(r.out.empty());
 
-  const fs::path back = write("back.csv", header + "0.01,0,0,0,0,0,9.81\n0.005,0,0,0,0,0,9.81\n");
-  r = run("--input " + quoted(back));
+  const fs::path nan_time = write("nan.csv", header + "0.01,0,0,0,0,0,9.81\nnan,0,0,0,0,0,9.81\n");
+  r = run("--input " + quoted(nan_time));
   EXPECT_EQ(r.exit_code, 2);
-  EXPECT_THAT(r.err, HasSubstr(back.string() + ":3: time goes backwards"));
+  EXPECT_THAT(r.err, HasSubstr(nan_time.string() + ":3: column time_s: 'nan' is not a finite"));
 
   r = run("--input " + quoted(write("cols.csv", "time_s,gyro_x,gyro_y,acc_x,acc_y,acc_z\n")));
   EXPECT_EQ(r.exit_code, 2);
@@ -400,6 +400,202 @@ TEST_F(GaitdOffline, CandumpXsensMapping) {
   }
   EXPECT_THAT(can.err, HasSubstr("from 6001 samples ("));
   EXPECT_THAT(can.err, HasSubstr("0 decode errors) at 200 Hz (1/median time step)"));
+}
+
+// Wrong but well-formed sensor data, end to end: a recorded walk (candump log of gaitd's
+// native CAN frames, or the offline CSV) with one fault put in the middle of one stride's
+// swing. Each fault is counted and makes that stride invalid with its reason; every other
+// stride stays as it was, and nothing crashes. (The estimator's own tests cover each flag
+// in isolation; these go through the decoder, the sample clock and the calibration too.)
+class BadSensorData : public GaitdOffline {
+ protected:
+  static constexpr double kRate = 200.0;
+
+  void SetUp() override {
+    GaitdOffline::SetUp();
+    // Calibration points at 20 and 30 °C: the walk's 25 °C lies inside, 45 °C does not.
+    ASSERT_TRUE(run_sim(dir_,
+                        "--speed 0 --duration 12 --candump walk.log --sensor-csv walk.csv "
+                        "--calibration-out cal.json --calibration-temps 20 30"));
+    const Result clean = run_log(slurp(file("walk.log")));
+    ASSERT_EQ(clean.exit_code, 0) << clean.err;
+    clean_ = strides_of(clean.out);
+    ASSERT_GE(clean_.size(), 8u);
+    for (const auto& st : clean_)
+      ASSERT_TRUE(st["valid"].get<bool>()) << st.dump();
+    // The fault goes into the middle of the fifth stride's swing.
+    const auto& st = clean_[4];
+    t_bad_ = 0.5 * (st["t_heel_off_s"].get<double>() + st["t_end_s"].get<double>());
+    k_bad_ = static_cast<unsigned>(std::lround(t_bad_ * kRate));
+  }
+
+  Result run_log(const std::string& log) const {
+    write("bad.log", log);
+    return run("--candump " + quoted(file("bad.log")) + " --node 0 --calibration " +
+               quoted(file("cal.json")));
+  }
+  Result run_csv(const std::string& csv) const {
+    write("bad.csv", csv);
+    return run("--input " + quoted(file("bad.csv")) + " --calibration " + quoted(file("cal.json")));
+  }
+
+  // The candump log with each frame line passed through edit(id, counter, data bytes),
+  // which may change the bytes or return false to drop the frame.
+  template <class Edit>
+  std::string edit_log(Edit edit) const {
+    std::string out;
+    for (const std::string& line : lines_of(slurp(file("walk.log")))) {
+      const std::size_t hash = line.find('#');
+      const std::size_t space = line.rfind(' ', hash);
+      const unsigned id = std::stoul(line.substr(space + 1, hash - space - 1), nullptr, 16);
+      std::vector<unsigned char> data;
+      for (std::size_t i = hash + 1; i + 1 < line.size(); i += 2)
+        data.push_back(static_cast<unsigned char>(std::stoul(line.substr(i, 2), nullptr, 16)));
+      const unsigned counter = data.size() >= 8 ? data[6] | (data[7] << 8) : 0;
+      if (!edit(id, counter, data))
+        continue;
+      std::string hex;
+      for (const unsigned char b : data) {
+        static constexpr char kHex[] = "0123456789ABCDEF";
+        hex += kHex[b >> 4];
+        hex += kHex[b & 0xF];
+      }
+      out += line.substr(0, hash + 1) + hex + "\n";
+    }
+    return out;
+  }
+
+  // The offline CSV with row edit(counter, fields) applied to each data row (false drops it).
+  template <class Edit>
+  std::string edit_csv(Edit edit) const {
+    std::string out;
+    for (const std::string& line : lines_of(slurp(file("walk.csv")))) {
+      if (line.empty() || line[0] == '#' || line.starts_with("time_s")) {
+        out += line + "\n";
+        continue;
+      }
+      std::vector<std::string> f;
+      std::istringstream in(line);
+      for (std::string x; std::getline(in, x, ',');)
+        f.push_back(x);
+      if (!edit(static_cast<unsigned>(std::stoul(f.at(8))), f))
+        continue;
+      std::string row;
+      for (const std::string& x : f)
+        row += (row.empty() ? "" : ",") + x;
+      out += row + "\n";
+    }
+    return out;
+  }
+
+  // One stride (the one with the fault) invalid for `reason`, the rest as in the clean run,
+  // and `counter` named in the summary.
+  void expect_one_invalid(const Result& r, const std::string& reason,
+                          const std::string& counter) const {
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_THAT(r.err, HasSubstr(counter)) << r.err;
+    const auto got = strides_of(r.out);
+    ASSERT_GE(got.size(), clean_.size() - 1) << r.out;
+    std::size_t invalid = 0;
+    for (const auto& st : got) {
+      const double t0 = st["t_start_s"].get<double>(), t1 = st["t_end_s"].get<double>();
+      if (!st["valid"].get<bool>()) {
+        ++invalid;
+        EXPECT_LE(t0, t_bad_) << st.dump();
+        EXPECT_GE(t1, t_bad_) << st.dump();
+        EXPECT_EQ(st["reason"].get<std::string>(), reason) << st.dump();
+        continue;
+      }
+      EXPECT_TRUE(std::isfinite(st["length_m"].get<double>()));
+      for (const auto& c : clean_) {
+        if (std::abs(c["t_start_s"].get<double>() - t0) < 1e-6)
+          EXPECT_NEAR(st["length_m"].get<double>(), c["length_m"].get<double>(), 1e-3) << t0;
+      }
+    }
+    EXPECT_EQ(invalid, 1u) << r.out;
+  }
+
+  std::vector<nlohmann::json> clean_;
+  double t_bad_ = 0.0;
+  unsigned k_bad_ = 0;
+};
+
+constexpr unsigned kGyroId = 0x100, kAccelId = 0x101, kStatusId = 0x102;
+
+TEST_F(BadSensorData, AGyroFrameWithoutItsAccelerometerFrame) {
+  const Result r = run_log(edit_log([&](unsigned id, unsigned counter, auto&) {
+    return !(id == kAccelId && counter == k_bad_);
+  }));
+  expect_one_invalid(r, "bad_sample", "missing_channel=1");
+  EXPECT_THAT(r.err, HasSubstr(" 1 decode errors)"));
+}
+
+TEST_F(BadSensorData, AGyroChannelAtFullScale) {
+  const Result r = run_log(edit_log([&](unsigned id, unsigned counter, auto& d) {
+    if (id == kGyroId && counter == k_bad_) {
+      d[2] = 0xFF;  // gyro y = +32767
+      d[3] = 0x7F;
+    }
+    return true;
+  }));
+  expect_one_invalid(r, "saturated", "saturated=1");
+}
+
+TEST_F(BadSensorData, GapsInTheSampleCounter) {
+  // Five samples (25 ms) lost: both frames of each.
+  const Result r = run_log(edit_log([&](unsigned id, unsigned counter, auto&) {
+    return !((id == kGyroId || id == kAccelId) && counter >= k_bad_ && counter < k_bad_ + 5);
+  }));
+  expect_one_invalid(r, "counter_gap", "counter_gaps=1");
+}
+
+TEST_F(BadSensorData, ATemperatureOutsideTheCalibrationTable) {
+  // The status frame before the faulty sample says 45 °C (the table covers 20..30 °C); it
+  // holds for the 20 samples up to the next one (10 Hz), all inside the swing.
+  const Result r = run_log(edit_log([&](unsigned id, unsigned counter, auto& d) {
+    if (id == kStatusId && counter <= k_bad_ && counter + 20 > k_bad_) {
+      d[0] = 4500 & 0xFF;  // 45.00 °C in 0.01 °C
+      d[1] = 4500 >> 8;
+    }
+    return true;
+  }));
+  expect_one_invalid(r, "temperature_out_of_range", "temp_out_of_range=20");
+}
+
+TEST_F(BadSensorData, NotANumberAndInfinityInTheCsv) {
+  expect_one_invalid(run_csv(edit_csv([&](unsigned counter, auto& f) {
+                       if (counter == k_bad_)
+                         f[2] = "nan";  // gyro_y
+                       return true;
+                     })),
+                     "bad_sample", "non_finite=1");
+  expect_one_invalid(run_csv(edit_csv([&](unsigned counter, auto& f) {
+                       if (counter == k_bad_)
+                         f[6] = "-inf";  // acc_z
+                       return true;
+                     })),
+                     "bad_sample", "non_finite=1");
+  // An unreadable temperature: the calibration cannot be indexed.
+  expect_one_invalid(run_csv(edit_csv([&](unsigned counter, auto& f) {
+                       if (counter == k_bad_)
+                         f[7] = "nan";  // temp_c
+                       return true;
+                     })),
+                     "temperature_unknown", "temp_unknown=1");
+}
+
+TEST_F(BadSensorData, TimeGoingBackwardsOrJumpingInTheCsv) {
+  expect_one_invalid(run_csv(edit_csv([&](unsigned counter, auto& f) {
+                       if (counter == k_bad_)
+                         f[0] = std::to_string(t_bad_ - 0.5);
+                       return true;
+                     })),
+                     "time_discontinuity", "time_backwards=1");
+  // 100 ms of rows missing, their counters too.
+  expect_one_invalid(run_csv(edit_csv([&](unsigned counter, auto&) {
+                       return !(counter >= k_bad_ && counter < k_bad_ + 20);
+                     })),
+                     "counter_gap,time_discontinuity", "time_jumps=1");
 }
 
 }  // namespace
