@@ -233,20 +233,20 @@ est::CalibrationTable parse_calibration_json(std::string_view text, std::string_
   } catch (const Json::parse_error& e) {
     throw ConfigError(source, line_of(text, e.byte),
                       "JSON syntax error: " + syntax_detail(e.what()));
+  } catch (const Json::out_of_range& e) {
+    // A number too large for a double ("1e999"): nlohmann reports it as out_of_range 406,
+    // without a position (found by tests/fuzz/fuzz_calibration).
+    const std::string what = e.what();
+    const std::size_t pos = what.find("] ");
+    throw ConfigError(source, 0, pos == std::string::npos ? what : what.substr(pos + 2));
   }
   return DocumentReader(source).read(doc, meta);
 }
 
 est::CalibrationTable load_calibration_file(const std::filesystem::path& path,
                                             CalibrationMeta* meta) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in)
-    throw ConfigError(path.string(), 0, "cannot open the calibration file");
-  std::ostringstream buf;
-  buf << in.rdbuf();
-  if (in.bad())
-    throw ConfigError(path.string(), 0, "cannot read the calibration file");
-  return parse_calibration_json(buf.str(), path.string(), meta);
+  const std::string text = read_config_file(path, "calibration");
+  return parse_calibration_json(text, path.string(), meta);
 }
 
 std::string write_calibration_json(const est::CalibrationTable& table,

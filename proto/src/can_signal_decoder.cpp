@@ -3,9 +3,7 @@
 #include <toml++/toml.h>
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <span>
-#include <sstream>
 #include <stdexcept>
 #include <utility>
 
@@ -324,6 +322,25 @@ std::uint32_t j1939_pgn(std::uint32_t id) {
 
 // ── Mapping files ──────────────────────────────────────────────────────────────────────
 
+namespace {
+
+// toml++ quotes the character it stopped at, which may be a line break: escape line breaks so
+// that the message stays on one line (found by tests/fuzz/).
+std::string toml_error_text(std::string_view description) {
+  std::string out;
+  for (char c : description) {
+    if (c == '\n')
+      out += "\\n";
+    else if (c == '\r')
+      out += "\\r";
+    else
+      out += c;
+  }
+  return out;
+}
+
+}  // namespace
+
 CanMapping parse_can_mapping(std::string_view text, std::string_view source_name,
                              const std::filesystem::path& base_dir) {
   const std::string source(source_name);
@@ -332,20 +349,14 @@ CanMapping parse_can_mapping(std::string_view text, std::string_view source_name
     doc = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     throw ConfigError(source, line_of(e.source()),
-                      "TOML syntax error: " + std::string(e.description()));
+                      "TOML syntax error: " + toml_error_text(e.description()));
   }
   return MappingReader(source, base_dir).read(doc);
 }
 
 CanMapping load_can_mapping(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in)
-    throw ConfigError(path.string(), 0, "cannot open the mapping file");
-  std::ostringstream buf;
-  buf << in.rdbuf();
-  if (in.bad())
-    throw ConfigError(path.string(), 0, "cannot read the mapping file");
-  return parse_can_mapping(buf.str(), path.string(), path.parent_path());
+  const std::string text = read_config_file(path, "mapping");
+  return parse_can_mapping(text, path.string(), path.parent_path());
 }
 
 // ── Decoder ────────────────────────────────────────────────────────────────────────────

@@ -1,6 +1,7 @@
 #include "gaitd/proto/candump_log.hpp"
 
 #include <charconv>
+#include <cmath>
 #include <cstdio>
 
 #include "gaitd/proto/errors.hpp"
@@ -51,7 +52,8 @@ std::optional<CandumpRecord> parse_candump_line(std::string_view line, const std
   const std::string_view ts = line.substr(1, close - 1);
   double t = 0.0;
   const auto tr = std::from_chars(ts.data(), ts.data() + ts.size(), t);
-  if (tr.ec != std::errc() || tr.ptr != ts.data() + ts.size()) {
+  // from_chars also reads "nan" and "inf": not a time (found by tests/fuzz/fuzz_candump).
+  if (tr.ec != std::errc() || tr.ptr != ts.data() + ts.size() || !std::isfinite(t)) {
     return fail("bad time stamp \"" + std::string(ts) + "\"");
   }
   r.frame.t_s = t;
@@ -117,7 +119,9 @@ std::optional<CandumpRecord> parse_candump_line(std::string_view line, const std
 }
 
 std::string format_candump_line(const CanFrame& f, std::string_view iface) {
-  char head[64];
+  // Room for any double in %.6f (DBL_MAX has 309 integer digits): a shorter buffer cut off
+  // large time stamps, and the line no longer parsed (found by tests/fuzz/fuzz_candump).
+  char head[400];
   std::snprintf(head, sizeof head, "(%.6f) ", f.t_s);
   std::string out = head;
   out += iface;

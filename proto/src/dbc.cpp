@@ -5,7 +5,6 @@
 #include <bitset>
 #include <charconv>
 #include <cmath>
-#include <fstream>
 #include <optional>
 #include <sstream>
 #include <utility>
@@ -581,14 +580,8 @@ Dbc parse_dbc(std::string_view text, std::string_view source_name) {
 }
 
 Dbc load_dbc_file(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in)
-    throw ConfigError(path.string(), 0, "cannot open the DBC file");
-  std::ostringstream buf;
-  buf << in.rdbuf();
-  if (in.bad())
-    throw ConfigError(path.string(), 0, "cannot read the DBC file");
-  return parse_dbc(buf.str(), path.string());
+  const std::string text = read_config_file(path, "DBC");
+  return parse_dbc(text, path.string());
 }
 
 }  // namespace gaitd::proto

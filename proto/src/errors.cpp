@@ -1,5 +1,7 @@
 #include "gaitd/proto/errors.hpp"
 
+#include <fstream>
+#include <sstream>
 #include <utility>
 
 namespace gaitd::proto {
@@ -19,5 +21,26 @@ FileError::FileError(std::string file, std::size_t line, std::string detail)
       file_(std::move(file)),
       line_(line),
       detail_(std::move(detail)) {}
+
+void require_regular_file(const std::filesystem::path& path, std::string_view what) {
+  std::error_code ec;
+  if (std::filesystem::exists(path, ec) && !std::filesystem::is_regular_file(path, ec)) {
+    throw ConfigError(path.string(), 0,
+                      "not a regular file: cannot be the " + std::string(what) + " file");
+  }
+}
+
+std::string read_config_file(const std::filesystem::path& path, std::string_view what) {
+  require_regular_file(path, what);
+  const std::string w(what);
+  std::ifstream in(path, std::ios::binary);
+  if (!in)
+    throw ConfigError(path.string(), 0, "cannot open the " + w + " file");
+  std::ostringstream buf;
+  buf << in.rdbuf();
+  if (in.bad())
+    throw ConfigError(path.string(), 0, "cannot read the " + w + " file");
+  return buf.str();
+}
 
 }  // namespace gaitd::proto

@@ -191,6 +191,20 @@ TEST(CalibrationFile, SyntaxErrorNamesTheLine) {
   EXPECT_THAT(error_of(""), StartsWith("cal.json:1: JSON syntax error"));
 }
 
+// A device or a directory named as a calibration file is refused before it is read (reading
+// /dev/zero would never end).
+TEST(CalibrationFile, ANonRegularFileIsRefused) {
+  for (const char* path : {"/dev/zero", "/tmp"}) {
+    try {
+      (void)load_calibration_file(path);
+      ADD_FAILURE() << path;
+    } catch (const ConfigError& e) {
+      EXPECT_EQ(std::string(e.what()),
+                std::string(path) + ": not a regular file: cannot be the calibration file");
+    }
+  }
+}
+
 TEST(CalibrationFile, LoadAndSaveFiles) {
   const auto dir =
       std::filesystem::temp_directory_path() /

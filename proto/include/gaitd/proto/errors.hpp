@@ -7,8 +7,10 @@
 #pragma once
 
 #include <cstddef>
+#include <filesystem>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 namespace gaitd::proto {
 
@@ -39,5 +41,15 @@ class InputError : public FileError {
  public:
   using FileError::FileError;
 };
+
+// Throws ConfigError naming the path when it exists but is not a regular file: a device such
+// as /dev/zero or a FIFO given as a configuration file would never end, or block. `what`
+// names the file's role in the message ("calibration").
+void require_regular_file(const std::filesystem::path& path, std::string_view what);
+
+// The whole text of a configuration file (a calibration, a mapping, a DBC). Throws
+// ConfigError naming the path when it is not a regular file, cannot be opened or cannot be
+// read.
+std::string read_config_file(const std::filesystem::path& path, std::string_view what);
 
 }  // namespace gaitd::proto
