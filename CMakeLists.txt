@@ -16,6 +16,7 @@ set(GAITD_SANITIZERS "address,undefined" CACHE STRING
     "With GAITD_SANITIZE: the -fsanitize= list (\"undefined\" for code that must run inside
     User-Mode Linux, where ASan cannot map its shadow memory: the ci-vcan preset)")
 option(GAITD_BUILD_BENCH "Build the Google Benchmark benchmarks in bench/" ON)
+option(GAITD_FUZZ "Build the libFuzzer targets in tests/fuzz/ (clang; the fuzz preset)" OFF)
 include(CTest)  # BUILD_TESTING, ON by default
 
 # Warnings for the project's own targets (dependencies are included as system headers).
@@ -51,6 +52,9 @@ include(${PROJECT_SOURCE_DIR}/systemd/install.cmake OPTIONAL)
 
 if(BUILD_TESTING)
   add_subdirectory(tests)
+endif()
+if(GAITD_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()
 if(GAITD_BUILD_BENCH)
   find_package(benchmark QUIET)

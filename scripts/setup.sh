@@ -24,6 +24,7 @@ PACKAGES="
   libsqlite3-dev sqlite3 libsystemd-dev systemd socat
   user-mode-linux kmod can-utils iproute2
   python3 python3-numpy python3-matplotlib
+  clang libclang-rt-14-dev
 "
 
 if [ "$(id -u)" -eq 0 ]; then
