@@ -41,3 +41,9 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/store.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/server.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/gaitctl.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/gaitd.cmake OPTIONAL)
+
+# Test builds only (BUILD_TESTING on; the release preset has it off): gaitd's fault hooks for
+# tests/daemon/test_reliability.cpp, armed only through GAITD_TEST_STALL_MS (daemon.cpp).
+if(BUILD_TESTING AND TARGET gaitd_core)
+  target_compile_definitions(gaitd_core PRIVATE GAITD_TEST_FAULT_HOOKS=1)
+endif()

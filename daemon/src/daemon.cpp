@@ -1,13 +1,16 @@
 #include "daemon.hpp"
 
+#include <spdlog/fmt/fmt.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
 #include <csignal>
+#include <cstdlib>
 #include <fstream>
 #include <iterator>
 #include <stdexcept>
+#include <thread>
 
 #include "gaitd/drivers/can_source.hpp"
 #include "gaitd/drivers/sim_source.hpp"
@@ -23,6 +26,20 @@ namespace {
 
 double unix_now() {
   return std::chrono::duration<double>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+// Client text for the log: control bytes escaped, so that a request cannot forge log lines
+// (a '\r') or send terminal escapes.
+std::string log_safe(std::string_view text) {
+  std::string out;
+  for (const char ch : text) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c < 0x20 || c == 0x7f)
+      out += fmt::format("\\x{:02x}", c);
+    else
+      out += ch;
+  }
+  return out;
 }
 
 constexpr auto kTick = std::chrono::milliseconds(100);  // state checks, flushes
@@ -393,6 +410,38 @@ void Daemon::start() {
                sensors_.size() == 1 ? "" : "s");
   notifier_.ready(summary());
   notifier_.start_watchdog();
+  arm_test_fault_hooks();
+}
+
+// A fault hook for the watchdog test (tests/daemon/test_reliability.cpp): compiled only when
+// the build has BUILD_TESTING on (daemon/CMakeLists.txt defines GAITD_TEST_FAULT_HOOKS; never
+// the release preset), and armed only when GAITD_TEST_STALL_MS is set in the environment.
+// Then each SIGUSR2 runs a handler that blocks the io_context's thread for that long, as a
+// hung handler would: no request, sample or WATCHDOG=1 ping is handled meanwhile.
+void Daemon::arm_test_fault_hooks() {
+#ifdef GAITD_TEST_FAULT_HOOKS
+  const char* ms = std::getenv("GAITD_TEST_STALL_MS");
+  if (ms == nullptr || *ms == '\0' || test_stall_signal_)
+    return;
+  test_stall_ = std::chrono::milliseconds(std::strtol(ms, nullptr, 10));
+  if (test_stall_.count() <= 0)
+    return;
+  spdlog::warn("test fault hook armed: SIGUSR2 stalls the io_context for {} ms",
+               test_stall_.count());
+  test_stall_signal_ = std::make_unique<boost::asio::signal_set>(io_, SIGUSR2);
+  wait_test_stall();
+#endif
+}
+
+void Daemon::wait_test_stall() {
+  test_stall_signal_->async_wait([this](const boost::system::error_code& ec, int) {
+    if (ec)
+      return;
+    spdlog::warn("test fault hook: stalling the io_context for {} ms", test_stall_.count());
+    std::this_thread::sleep_for(test_stall_);
+    spdlog::warn("test fault hook: stall over");
+    wait_test_stall();
+  });
 }
 
 // SIGHUP reloads; SIGTERM and SIGINT stop.
@@ -416,6 +465,8 @@ void Daemon::stop(const std::string& why) {
   notifier_.stopping("stopping (" + why + ")");
   signals_.cancel();
   timer_.cancel();
+  if (test_stall_signal_)
+    test_stall_signal_->cancel();
   notifier_.stop_watchdog();
   stop_sensors();
   sources_.clear();
@@ -768,14 +819,16 @@ void Daemon::reply(ClientServer::ClientId id, const client::Json& j) {
 
 void Daemon::on_line(ClientServer::ClientId id, std::string_view line, LineStatus status) {
   if (status == LineStatus::kTooLong) {
-    spdlog::warn("client {}: request longer than {} bytes refused", id, client::kMaxRequestBytes);
+    if (log_bad_request(id))
+      spdlog::warn("client {}: request longer than {} bytes refused", id, client::kMaxRequestBytes);
     reply(id, client::error("request too long (limit " + std::to_string(client::kMaxRequestBytes) +
                             " bytes)"));
     return;
   }
   for (const auto& cmd : client::parse_request_line(line)) {
     if (const auto* err = std::get_if<client::RequestError>(&cmd)) {
-      spdlog::debug("client {}: bad request: {}", id, err->message);
+      if (log_bad_request(id))
+        spdlog::info("client {}: bad request: {}", id, log_safe(err->message));
       reply(id, client::error(err->message));
       continue;
     }
@@ -783,6 +836,19 @@ void Daemon::on_line(ClientServer::ClientId id, std::string_view line, LineStatu
     if (!server_->has_client(id))
       return;
   }
+}
+
+// Every bad request is answered with ERROR; the log gets the first kLoggedBadRequests of a
+// client and then one in kBadRequestLogEvery, so a client sending garbage cannot flood it.
+bool Daemon::log_bad_request(ClientServer::ClientId id) {
+  constexpr std::uint64_t kLoggedBadRequests = 10, kBadRequestLogEvery = 1000;
+  auto it = clients_.find(id);
+  if (it == clients_.end())
+    return false;
+  const std::uint64_t n = ++it->second.bad_requests;
+  if (n == kLoggedBadRequests + 1)
+    spdlog::info("client {}: more bad requests, logging one in {}", id, kBadRequestLogEvery);
+  return n <= kLoggedBadRequests || n % kBadRequestLogEvery == 0;
 }
 
 Daemon::Sensor* Daemon::find_sensor(const std::string& name) {

@@ -59,6 +59,7 @@ class Daemon {
   struct ClientState {
     proto::client::WatchState watch;
     std::map<std::size_t, double> last_att_t;  // per sensor: sensor time of the last ATT sent
+    std::uint64_t bad_requests = 0;            // answered with ERROR, for the log's rate limit
   };
 
   drivers::SampleSource::SampleHandler sample_handler(std::size_t slot);
@@ -78,6 +79,8 @@ class Daemon {
   void tick();
   void update_state(Sensor& s, std::chrono::steady_clock::time_point now);
   void wait_signal();
+  void arm_test_fault_hooks();
+  void wait_test_stall();
   const drivers::SampleSource* source_of(const Sensor& s) const;
   proto::client::DeviceInfo device_info(const Sensor& s) const;
   std::vector<proto::client::DeviceInfo> all_devices() const;
@@ -91,6 +94,7 @@ class Daemon {
   void handle(ClientServer::ClientId id, const proto::client::Request& r);
   void reply(ClientServer::ClientId id, const proto::client::Json& j);
   void update_watchers();
+  bool log_bad_request(ClientServer::ClientId id);
   Sensor* find_sensor(const std::string& name);
 
   boost::asio::io_context& io_;
@@ -110,6 +114,10 @@ class Daemon {
   std::uint64_t store_errors_ = 0;
 
   boost::asio::signal_set signals_;
+  // Test builds only (GAITD_TEST_FAULT_HOOKS, see arm_test_fault_hooks()): SIGUSR2 stalls the
+  // io_context. Declared in every build so that the class has one layout.
+  std::unique_ptr<boost::asio::signal_set> test_stall_signal_;
+  std::chrono::milliseconds test_stall_{0};
   boost::asio::steady_timer timer_;
   std::chrono::steady_clock::time_point last_status_;
   bool stopping_ = false;
