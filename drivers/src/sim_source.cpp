@@ -3,6 +3,7 @@
 #include <boost/asio/steady_timer.hpp>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 
 namespace gaitd::drivers {
@@ -61,8 +62,10 @@ struct SimSource::Impl {
       return;
     timer.expires_at(timer.expiry() +
                      std::chrono::microseconds(static_cast<std::int64_t>(settings.tick_s * 1e6)));
-    timer.async_wait([this](const boost::system::error_code& ec) {
-      if (!ec)
+    // A handler already queued when the source is stopped and destroyed still runs (cancel
+    // cannot recall it): it must not touch the freed Impl.
+    timer.async_wait([this, alive = std::weak_ptr<int>(life)](const boost::system::error_code& ec) {
+      if (!ec && !alive.expired() && running)
         tick();
     });
   }
@@ -83,6 +86,7 @@ struct SimSource::Impl {
   std::uint64_t emitted = 0;
   SourceCounters counters;
   bool running = false, finished = false;
+  std::shared_ptr<int> life = std::make_shared<int>(0);  // expires with this Impl
 };
 
 SimSource::SimSource(boost::asio::io_context& io, SimSourceSettings s, SampleHandler on_sample,
