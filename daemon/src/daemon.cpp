@@ -615,6 +615,19 @@ void Daemon::send_attitude(Sensor& s) {
 }
 
 void Daemon::on_link(Sensor& s, drivers::LinkState state, const std::string& detail) {
+  if (state == drivers::LinkState::kUp && s.link == drivers::LinkState::kUp) {
+    // The link stays up: a condition of the bus (CAN bus-off, error-passive) begins, or ends
+    // with an empty detail. Told to the log and to clients, as a state change would be.
+    if (detail == s.detail)
+      return;
+    if (detail.empty())
+      spdlog::info("{}: {}: the bus is back to normal ({})", s.cfg.name, s.driver, s.detail);
+    else
+      spdlog::warn("{}: {}", s.cfg.name, detail);
+    s.detail = detail;
+    update_state(s, Clock::now(), true);
+    return;
+  }
   if (state != s.link) {
     if (state == drivers::LinkState::kUp)
       spdlog::info("{}: {} up", s.cfg.name, s.driver);
@@ -649,7 +662,7 @@ void Daemon::on_source_done(std::size_t slot, std::exception_ptr e) {
   }
 }
 
-void Daemon::update_state(Sensor& s, Clock::time_point now) {
+void Daemon::update_state(Sensor& s, Clock::time_point now, bool detail_changed) {
   using client::DeviceState;
   DeviceState st;
   const drivers::LinkState link =
@@ -667,9 +680,10 @@ void Daemon::update_state(Sensor& s, Clock::time_point now) {
     if (link == drivers::LinkState::kUp && !s.have_sample)
       st = DeviceState::kStale;
   }
-  if (st == s.state)
+  if (st == s.state && !detail_changed)
     return;
-  spdlog::info("{}: {} -> {}", s.cfg.name, client::to_string(s.state), client::to_string(st));
+  if (st != s.state)
+    spdlog::info("{}: {} -> {}", s.cfg.name, client::to_string(s.state), client::to_string(st));
   s.state = st;
   const std::string text = client::line(client::device(device_info(s)));
   server_->broadcast(text, Priority::kStream, [this](ClientServer::ClientId id) {

@@ -77,7 +77,9 @@ class Daemon {
   void on_link(Sensor& s, drivers::LinkState state, const std::string& detail);
   void on_source_done(std::size_t slot, std::exception_ptr e);
   void tick();
-  void update_state(Sensor& s, std::chrono::steady_clock::time_point now);
+  // Pushes DEVICE to watchers when the state changes, or when detail_changed.
+  void update_state(Sensor& s, std::chrono::steady_clock::time_point now,
+                    bool detail_changed = false);
   void wait_signal();
   void arm_test_fault_hooks();
   void wait_test_stall();

@@ -134,9 +134,21 @@ class SocketCanSource final : public SampleSource {
                 demux_.feed(f);
               }
             },
-            [on_state = std::move(on_state)](const CanEvent& e) {
-              if (const auto* s = std::get_if<LinkStateChange>(&e); s != nullptr && on_state) {
-                on_state(s->state, s->message);
+            [this, on_state = std::move(on_state), iface = can.interface](const CanEvent& e) {
+              if (!on_state)
+                return;
+              if (const auto* s = std::get_if<LinkStateChange>(&e); s != nullptr) {
+                bus_condition_.clear();  // a new socket: the controller starts afresh
+                // An open link has no detail: a detail with kUp is a condition of the bus.
+                on_state(s->state, s->state == LinkState::kUp ? std::string() : s->message);
+              } else if (const auto* f = std::get_if<CanErrorFrame>(&e); f != nullptr) {
+                // Bus-off and error-passive are told (the link stays up, with this detail)
+                // when they begin and when they end; other error frames only count.
+                const std::string c = bus_condition(*f, iface);
+                if (c != kUnchanged && c != bus_condition_) {
+                  bus_condition_ = c;
+                  on_state(LinkState::kUp, c);
+                }
               }
             }) {}
   void start() override { rx_.start(); }
@@ -152,10 +164,27 @@ class SocketCanSource final : public SampleSource {
   std::string describe() const override { return what_; }
 
  private:
+  static constexpr const char* kUnchanged = "\x01";
+  // The bus condition an error frame starts ("vcan0: bus-off"), "" for one that ends it
+  // (restarted, back to error-active), kUnchanged for the others.
+  static std::string bus_condition(const CanErrorFrame& f, const std::string& iface) {
+    constexpr std::uint8_t kPassive = 0x10 | 0x20;  // CAN_ERR_CRTL_RX_PASSIVE | TX_PASSIVE
+    constexpr std::uint8_t kActive = 0x40;          // CAN_ERR_CRTL_ACTIVE
+    if (f.has(CanErrorClass::kBusOff))
+      return iface + ": bus-off (" + drivers::describe(f) + ")";
+    if (f.has(CanErrorClass::kController) && (f.data[1] & kPassive) != 0)
+      return iface + ": error-passive (" + drivers::describe(f) + ")";
+    if (f.has(CanErrorClass::kRestarted) ||
+        (f.has(CanErrorClass::kController) && (f.data[1] & kActive) != 0))
+      return "";
+    return kUnchanged;
+  }
+
   CanDemux demux_;
   std::string what_;
   CanFrameHandler on_frame_;
-  SocketCanReceiver rx_;  // last: its handlers use the members above
+  std::string bus_condition_;  // told to on_state; "" while the bus is fine
+  SocketCanReceiver rx_;       // last: its handlers use the members above
 };
 
 class CandumpSource final : public SampleSource {

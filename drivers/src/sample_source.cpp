@@ -21,8 +21,8 @@ class SerialSource final : public SampleSource {
                 // A new connection: a frame cut by the unplug must not join the next one.
                 std::visit([](auto& d) { d.reset(); }, decoder_);
               }
-              if (user)
-                user(st, detail);
+              if (user)  // an open link has no detail (see StateHandler)
+                user(st, st == LinkState::kUp ? std::string() : detail);
             }) {
     if (p == UartProtocol::kXbus)
       decoder_ = proto::XbusDecoder{};

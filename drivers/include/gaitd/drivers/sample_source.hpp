@@ -32,6 +32,9 @@ struct SourceCounters {
 class SampleSource {
  public:
   using SampleHandler = std::function<void(std::size_t channel, const est::RawSample&)>;
+  // The link's state and what went wrong. kUp comes with an empty detail when the link
+  // opens, and with a detail when a condition of the bus begins while it stays open (CAN
+  // bus-off, error-passive: "can0: bus-off (...)"); kUp with an empty detail again ends it.
   using StateHandler = std::function<void(LinkState, const std::string& detail)>;
   // End of a replay (nullptr) or the error that ended it. Live sources never end.
   using DoneHandler = std::function<void(std::exception_ptr)>;
