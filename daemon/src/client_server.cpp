@@ -201,17 +201,25 @@ void ClientServer::open_listener() {
   sockaddr_un addr{};
   addr.sun_family = AF_UNIX;
   std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
-  if (::bind(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr) != 0)
-    throw std::runtime_error(fmt::format("{}: bind: {}", path, errno_text(errno)));
+  // The socket file is created with its mode (through the umask, gaitd has one thread), not
+  // chmod-ed by path afterwards: a path can be swapped for a symbolic link in between.
+  const mode_t old_mask = ::umask(static_cast<mode_t>(~settings_.mode & 0777));
+  const int bound = ::bind(fd, reinterpret_cast<const sockaddr*>(&addr), sizeof addr);
+  const int bind_errno = errno;
+  ::umask(old_mask);
+  if (bound != 0)
+    throw std::runtime_error(fmt::format("{}: bind: {}", path, errno_text(bind_errno)));
   own_file_ = true;
-  if (::lstat(path.c_str(), &st) == 0) {
+  const bool have_file = ::lstat(path.c_str(), &st) == 0;
+  if (have_file) {
     file_dev_ = st.st_dev;
     file_ino_ = st.st_ino;
   }
-  // Before listen(): until then connections are refused, so the umask's mode never matters.
-  if (::chmod(path.c_str(), static_cast<mode_t>(settings_.mode)) != 0)
+  if (!have_file || !S_ISSOCK(st.st_mode) ||
+      (st.st_mode & 07777) != static_cast<mode_t>(settings_.mode)) {
     throw std::runtime_error(
-        fmt::format("{}: chmod {:04o}: {}", path, settings_.mode, errno_text(errno)));
+        fmt::format("{}: not the socket just bound with mode {:04o}", path, settings_.mode));
+  }
   if (!settings_.group.empty()) {
     group gr{};
     group* found = nullptr;
@@ -229,7 +237,8 @@ void ClientServer::open_listener() {
     if (found == nullptr)
       throw std::runtime_error(fmt::format("{}: unknown group {}", path, settings_.group));
     // The daemon's own group needs no chown (which the service's system-call filter refuses).
-    if (gr.gr_gid != ::getegid() && ::chown(path.c_str(), static_cast<uid_t>(-1), gr.gr_gid) != 0)
+    // lchown: never through a symbolic link put in the socket's place.
+    if (gr.gr_gid != ::getegid() && ::lchown(path.c_str(), static_cast<uid_t>(-1), gr.gr_gid) != 0)
       throw std::runtime_error(
           fmt::format("{}: chown to group {}: {}", path, settings_.group, errno_text(errno)));
   }
