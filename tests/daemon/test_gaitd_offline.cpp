@@ -508,8 +508,9 @@ class BadSensorData : public GaitdOffline {
       }
       EXPECT_TRUE(std::isfinite(st["length_m"].get<double>()));
       for (const auto& c : clean_) {
-        if (std::abs(c["t_start_s"].get<double>() - t0) < 1e-6)
+        if (std::abs(c["t_start_s"].get<double>() - t0) < 1e-6) {
           EXPECT_NEAR(st["length_m"].get<double>(), c["length_m"].get<double>(), 1e-3) << t0;
+        }
       }
     }
     EXPECT_EQ(invalid, 1u) << r.out;
