@@ -7,11 +7,33 @@
 namespace gaitd::proto {
 namespace {
 
+// Control characters escaped: a file's own text quoted in a message (a key or a name with a
+// "\n" escape in it, found by fuzzing) must not break the message's one line.
+std::string one_line(const std::string& text) {
+  std::string out;
+  for (const char ch : text) {
+    const auto c = static_cast<unsigned char>(ch);
+    if (c == '\n') {
+      out += "\\n";
+    } else if (c == '\r') {
+      out += "\\r";
+    } else if (c < 0x20 || c == 0x7f) {
+      static constexpr char kHex[] = "0123456789abcdef";
+      out += "\\x";
+      out += kHex[c >> 4];
+      out += kHex[c & 0xF];
+    } else {
+      out += ch;
+    }
+  }
+  return out;
+}
+
 std::string compose(const std::string& file, std::size_t line, const std::string& detail) {
-  std::string s = file;
+  std::string s = one_line(file);
   if (line > 0)
     s += ":" + std::to_string(line);
-  return s + ": " + detail;
+  return s + ": " + one_line(detail);
 }
 
 }  // namespace

@@ -191,6 +191,21 @@ TEST(CalibrationFile, SyntaxErrorNamesTheLine) {
   EXPECT_THAT(error_of(""), StartsWith("cal.json:1: JSON syntax error"));
 }
 
+// The file's own text quoted in a message stays on one line: a key with a "\n" escape.
+TEST(CalibrationFile, MessagesStayOnOneLine) {
+  try {
+    (void)parse_calibration_json(
+        "{\"format\": \"gaitd-calibration\", \"version\": 1, "
+        "\"a\\nb\": 1, \"points\": []}",
+        "cal.json");
+    ADD_FAILURE();
+  } catch (const ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what.find('\n'), std::string::npos) << what;
+    EXPECT_NE(what.find("a\\nb"), std::string::npos) << what;
+  }
+}
+
 // A device or a directory named as a calibration file is refused before it is read (reading
 // /dev/zero would never end).
 TEST(CalibrationFile, ANonRegularFileIsRefused) {
