@@ -951,25 +951,6 @@ class Reader {
 
 }  // namespace
 
-namespace {
-
-// toml++ quotes the character it stopped at, which may be a line break: escape line breaks so
-// that the message stays on one line (found by tests/fuzz/fuzz_config).
-std::string toml_error_text(std::string_view description) {
-  std::string out;
-  for (char c : description) {
-    if (c == '\n')
-      out += "\\n";
-    else if (c == '\r')
-      out += "\\r";
-    else
-      out += c;
-  }
-  return out;
-}
-
-}  // namespace
-
 Config parse_config(std::string_view text, const std::string& source_name,
                     const fs::path& base_dir) {
   try {
@@ -978,7 +959,7 @@ Config parse_config(std::string_view text, const std::string& source_name,
       doc = toml::parse(text, source_name);
     } catch (const toml::parse_error& e) {
       throw ConfigError(source_name, line_of(e.source()),
-                        "TOML syntax error: " + toml_error_text(e.description()));
+                        "TOML syntax error: " + std::string(e.description()));
     }
     return Reader(source_name, base_dir).read(doc);
   } catch (const ConfigError&) {

@@ -322,25 +322,6 @@ std::uint32_t j1939_pgn(std::uint32_t id) {
 
 // ── Mapping files ──────────────────────────────────────────────────────────────────────
 
-namespace {
-
-// toml++ quotes the character it stopped at, which may be a line break: escape line breaks so
-// that the message stays on one line (found by tests/fuzz/).
-std::string toml_error_text(std::string_view description) {
-  std::string out;
-  for (char c : description) {
-    if (c == '\n')
-      out += "\\n";
-    else if (c == '\r')
-      out += "\\r";
-    else
-      out += c;
-  }
-  return out;
-}
-
-}  // namespace
-
 CanMapping parse_can_mapping(std::string_view text, std::string_view source_name,
                              const std::filesystem::path& base_dir) {
   const std::string source(source_name);
@@ -349,7 +330,7 @@ CanMapping parse_can_mapping(std::string_view text, std::string_view source_name
     doc = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
     throw ConfigError(source, line_of(e.source()),
-                      "TOML syntax error: " + toml_error_text(e.description()));
+                      "TOML syntax error: " + std::string(e.description()));
   }
   return MappingReader(source, base_dir).read(doc);
 }
