@@ -12,6 +12,8 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
@@ -151,5 +153,40 @@ class Client {
   bool eof_ = false;
   std::vector<Json> skipped_;
 };
+
+#ifdef GAITD_EXE
+// gaitd as a child process with a configuration file in dir; stdout and stderr into one log
+// file in dir. (For tests whose target defines GAITD_EXE.)
+class GaitdChild {
+ public:
+  GaitdChild(const TempDir& dir, const std::string& config, const std::string& log = "gaitd.log")
+      : config_(dir / "gaitd.toml"), log_(dir / log) {
+    write_file(config_, config);
+    child_ = std::make_unique<Child>(std::vector<std::string>{GAITD_EXE, "--config", config_}, log_,
+                                     log_);
+  }
+  Child& child() { return *child_; }
+  std::string log() const {
+    std::ifstream in(log_);
+    return {std::istreambuf_iterator<char>(in), {}};
+  }
+  // Waits (up to timeout) for text to appear in the log.
+  bool log_has(const std::string& text,
+               std::chrono::milliseconds timeout = std::chrono::seconds(5)) const {
+    const auto end = Clock::now() + timeout;
+    while (log().find(text) == std::string::npos) {
+      if (Clock::now() > end)
+        return false;
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+    return true;
+  }
+  const std::string& config_path() const { return config_; }
+
+ private:
+  std::string config_, log_;
+  std::unique_ptr<Child> child_;
+};
+#endif
 
 }  // namespace gaitd::testing

@@ -49,27 +49,6 @@ std::string sim_sensor(const SimSensor& s, double speed = 4.0) {
   return o.str();
 }
 
-// gaitd with a configuration file in dir.
-class Gaitd {
- public:
-  Gaitd(const TempDir& dir, const std::string& config, const std::string& log = "gaitd.log")
-      : config_(dir / "gaitd.toml"), log_(dir / log) {
-    write_file(config_, config);
-    child_ = std::make_unique<Child>(std::vector<std::string>{GAITD_EXE, "--config", config_}, log_,
-                                     log_);
-  }
-  Child& child() { return *child_; }
-  std::string log() const {
-    std::ifstream in(log_);
-    return {std::istreambuf_iterator<char>(in), {}};
-  }
-  const std::string& config_path() const { return config_; }
-
- private:
-  std::string config_, log_;
-  std::unique_ptr<Child> child_;
-};
-
 // Collects STRIDE objects until n per device (or the time-out).
 std::map<std::string, std::vector<Json>> strides_per_device(Client& c, std::size_t n,
                                                             std::size_t devices,
@@ -93,8 +72,8 @@ std::map<std::string, std::vector<Json>> strides_per_device(Client& c, std::size
 
 TEST(Gaitd, TwoSimulatedFeetStreamStridesToAWatcher) {
   TempDir dir;
-  Gaitd g(dir,
-          daemon_section(dir) + sim_sensor({"left_foot", 0.0}) + sim_sensor({"right_foot", 0.66}));
+  GaitdChild g(
+      dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}) + sim_sensor({"right_foot", 0.66}));
   Client c(dir / "gaitd.sock");
   auto v = c.object();
   ASSERT_TRUE(v);
@@ -140,7 +119,7 @@ TEST(Gaitd, TwoSimulatedFeetStreamStridesToAWatcher) {
 
 TEST(Gaitd, AnswersEveryRequestAndRefusesBadOnes) {
   TempDir dir;
-  Gaitd g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
+  GaitdChild g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
   Client c(dir / "gaitd.sock");
   ASSERT_TRUE(c.next("VERSION"));
   // A stride first, for POLL and STRIDES.
@@ -225,7 +204,7 @@ TEST(Gaitd, RestartKeepsTheStrideHistory) {
   const std::string cfg = daemon_section(dir) + sim_sensor({"left_foot", 0.0});
   std::vector<Json> first;
   {
-    Gaitd g(dir, cfg);
+    GaitdChild g(dir, cfg);
     Client c(dir / "gaitd.sock");
     c.send("?WATCH={\"enable\":true};\n");
     for (int i = 0; i < 3; ++i) {
@@ -237,7 +216,7 @@ TEST(Gaitd, RestartKeepsTheStrideHistory) {
     EXPECT_TRUE(c.next("SHUTDOWN", 5s));
     EXPECT_EQ(g.child().wait(), 0);
   }
-  Gaitd g(dir, cfg, "gaitd2.log");
+  GaitdChild g(dir, cfg, "gaitd2.log");
   Client c(dir / "gaitd.sock");
   c.send("?STRIDES={\"device\":\"left_foot\"};\n");
   auto h = c.next("STRIDES");
@@ -261,8 +240,8 @@ TEST(Gaitd, RestartKeepsTheStrideHistory) {
 // past the limit, and a healthy client gets every stride meanwhile.
 TEST(Gaitd, StalledClientDoesNotDelayAHealthyOne) {
   TempDir dir;
-  Gaitd g(dir, daemon_section(dir, "client_queue_bytes = 4096\nclient_drop_limit = 300") +
-                   sim_sensor({"left_foot", 0.0}, 8.0));
+  GaitdChild g(dir, daemon_section(dir, "client_queue_bytes = 4096\nclient_drop_limit = 300") +
+                        sim_sensor({"left_foot", 0.0}, 8.0));
   Client stalled(dir / "gaitd.sock");
   int small = 4096;
   setsockopt(stalled.fd(), SOL_SOCKET, SO_RCVBUF, &small, sizeof(small));
@@ -296,7 +275,7 @@ TEST(Gaitd, TellsSystemdReadyWatchdogAndStopping) {
   ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
   setenv("NOTIFY_SOCKET", path.c_str(), 1);
   setenv("WATCHDOG_USEC", "200000", 1);
-  Gaitd g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
+  GaitdChild g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
   unsetenv("NOTIFY_SOCKET");
   unsetenv("WATCHDOG_USEC");
   auto recv_msg = [fd](std::chrono::milliseconds t) -> std::optional<std::string> {
@@ -339,7 +318,7 @@ TEST(Gaitd, TellsSystemdReadyWatchdogAndStopping) {
 
 TEST(Gaitd, ReloadsItsConfigurationOnSighup) {
   TempDir dir;
-  Gaitd g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
+  GaitdChild g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
   Client c(dir / "gaitd.sock");
   c.send("?DEVICES;\n");
   auto d = c.next("DEVICES");
@@ -368,8 +347,8 @@ TEST(Gaitd, ReloadsItsConfigurationOnSighup) {
 
 TEST(Gaitd, ConfigurationErrorsNameTheLineAndExit78) {
   TempDir dir;
-  Gaitd g(dir, daemon_section(dir) +
-                   "[[sensor]]\nname = \"left_foot\"\ntransport = \"sim\"\nnode = \"x\"\n");
+  GaitdChild g(dir, daemon_section(dir) +
+                        "[[sensor]]\nname = \"left_foot\"\ntransport = \"sim\"\nnode = \"x\"\n");
   EXPECT_EQ(g.child().wait(), 78);
   const std::string log = g.log();
   EXPECT_NE(log.find("gaitd.toml:"), std::string::npos) << log;
@@ -379,7 +358,7 @@ TEST(Gaitd, ConfigurationErrorsNameTheLineAndExit78) {
 // The raw recording of a session analysed again with gaitd-offline gives the same strides.
 TEST(Gaitd, RawRecordingGivesTheSameStridesOffline) {
   TempDir dir;
-  Gaitd g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0, 12.0, true}, 8.0));
+  GaitdChild g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0, 12.0, true}, 8.0));
   Client c(dir / "gaitd.sock");
   c.send("?WATCH={\"enable\":true};\n");
   // The walk ends: the device reports "ended".
@@ -432,10 +411,10 @@ TEST(Gaitd, SimulatorOverAPseudoTerminalToAClient) {
   for (int i = 0; i < 200 && !(std::filesystem::exists(tty) && std::filesystem::exists(cal)); ++i)
     std::this_thread::sleep_for(20ms);
   ASSERT_TRUE(std::filesystem::exists(tty));
-  Gaitd g(dir, daemon_section(dir) +
-                   "[[sensor]]\nname = \"left_foot\"\ntransport = \"uart\"\n"
-                   "device = \"" +
-                   tty + "\"\nprotocol = \"native\"\ncalibration = \"" + cal + "\"\n");
+  GaitdChild g(dir, daemon_section(dir) +
+                        "[[sensor]]\nname = \"left_foot\"\ntransport = \"uart\"\n"
+                        "device = \"" +
+                        tty + "\"\nprotocol = \"native\"\ncalibration = \"" + cal + "\"\n");
   Client c(dir / "gaitd.sock");
   c.send("?WATCH={\"enable\":true,\"device\":\"left_foot\"};\n");
   std::vector<Json> got;
@@ -491,8 +470,8 @@ TEST(Gaitctl, TalksToARunningGaitd) {
   EXPECT_EQ(none.rc, 1);
   EXPECT_NE(none.err.find("cannot connect"), std::string::npos) << none.err;
 
-  Gaitd g(dir,
-          daemon_section(dir) + sim_sensor({"left_foot", 0.0}) + sim_sensor({"right_foot", 0.66}));
+  GaitdChild g(
+      dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}) + sim_sensor({"right_foot", 0.66}));
   { Client wait_for_socket(dir / "gaitd.sock"); }
 
   CtlRun json = gaitctl(dir, {"-n", "3", "--json", "watch"});
@@ -582,7 +561,7 @@ TEST(Gaitd, SocatIsAClient) {
   if (std::system("command -v socat >/dev/null") != 0)
     GTEST_SKIP() << "socat not installed";
   TempDir dir;
-  Gaitd g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
+  GaitdChild g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
   { Client wait_for_socket(dir / "gaitd.sock"); }
   const std::string cmd =
       "printf '?DEVICES;\\n' | timeout 10 socat -t 1 - UNIX-CONNECT:" + dir / "gaitd.sock" + " > " +
@@ -633,7 +612,7 @@ TEST(Gaitd, MountingTurnsTheUnitIntoTheFootFrame) {
   straight.close();
   turned.close();
 
-  Gaitd g(dir, config);
+  GaitdChild g(dir, config);
   Client c(dir / "gaitd.sock");
   // The replays run as fast as they can: wait until all three ended, then read the store.
   for (int tries = 0;; ++tries) {

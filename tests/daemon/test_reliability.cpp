@@ -44,36 +44,6 @@ std::string sim_sensor(const std::string& name, double phase_offset_s, double sp
   return o.str();
 }
 
-// gaitd with a configuration file in dir; stdout and stderr into one log file.
-class Gaitd {
- public:
-  Gaitd(const TempDir& dir, const std::string& config, const std::string& log = "gaitd.log")
-      : config_(dir / "gaitd.toml"), log_(dir / log) {
-    write_file(config_, config);
-    child_ = std::make_unique<Child>(std::vector<std::string>{GAITD_EXE, "--config", config_}, log_,
-                                     log_);
-  }
-  Child& child() { return *child_; }
-  std::string log() const {
-    std::ifstream in(log_);
-    return {std::istreambuf_iterator<char>(in), {}};
-  }
-  // Waits (up to timeout) for text to appear in the log.
-  bool log_has(const std::string& text, std::chrono::milliseconds timeout = 5s) const {
-    const auto end = Clock::now() + timeout;
-    while (log().find(text) == std::string::npos) {
-      if (Clock::now() > end)
-        return false;
-      std::this_thread::sleep_for(20ms);
-    }
-    return true;
-  }
-
- private:
-  std::string config_, log_;
-  std::unique_ptr<Child> child_;
-};
-
 std::size_t count(const std::string& text, const std::string& what) {
   std::size_t n = 0;
   for (auto p = text.find(what); p != std::string::npos; p = text.find(what, p + 1))
@@ -170,7 +140,7 @@ TEST(Reliability, KillNineLosesNoAnnouncedStride) {
     const int moment = k % 5;
     std::vector<Received> got;
     {
-      Gaitd g(dir, cfg, "gaitd" + std::to_string(k) + ".log");
+      GaitdChild g(dir, cfg, "gaitd" + std::to_string(k) + ".log");
       std::optional<Client> c;
       if (moment == 0) {
         // Opening the store, beginning the session, binding the socket.
@@ -246,7 +216,7 @@ TEST(Reliability, KillNineLosesNoAnnouncedStride) {
   EXPECT_EQ(db.rows("SELECT count(*) FROM sessions WHERE end_state = 'running'")[0][0], "1");
 
   // A restart on the store: it opens, goes on from the last index, ends cleanly.
-  Gaitd g(dir, cfg, "gaitd-final.log");
+  GaitdChild g(dir, cfg, "gaitd-final.log");
   Client c(dir / "gaitd.sock");
   c.send("?WATCH={\"enable\":true,\"device\":\"left_foot\"};\n");
   auto s = c.next("STRIDE", 15s);
@@ -280,7 +250,7 @@ TEST(Reliability, StalledIoContextStopsTheWatchdogPings) {
   setenv("NOTIFY_SOCKET", path.c_str(), 1);
   setenv("WATCHDOG_USEC", "200000", 1);
   setenv("GAITD_TEST_STALL_MS", "1500", 1);
-  Gaitd g(dir, daemon_section(dir) + sim_sensor("left_foot", 0.0, 4.0));
+  GaitdChild g(dir, daemon_section(dir) + sim_sensor("left_foot", 0.0, 4.0));
   unsetenv("NOTIFY_SOCKET");
   unsetenv("WATCHDOG_USEC");
   unsetenv("GAITD_TEST_STALL_MS");
@@ -338,8 +308,8 @@ TEST(Reliability, StalledIoContextStopsTheWatchdogPings) {
 // (The plain bad requests over one connection: Gaitd.AnswersEveryRequestAndRefusesBadOnes.)
 TEST(Reliability, AbusiveClientsAreAnsweredOrDroppedOthersCarryOn) {
   TempDir dir;
-  Gaitd g(dir,
-          daemon_section(dir, "client_queue_bytes = 65536") + sim_sensor("left_foot", 0.0, 8.0));
+  GaitdChild g(
+      dir, daemon_section(dir, "client_queue_bytes = 65536") + sim_sensor("left_foot", 0.0, 8.0));
   // Client ids are given in connection order from 1; each connection below is accepted (its
   // VERSION read) before the next is made.
   Client healthy(dir / "gaitd.sock");
@@ -580,10 +550,10 @@ TEST(Reliability, SerialFaultsAreReportedAndStridesResume) {
     }
   } join{writer, stop};
 
-  Gaitd g(dir, daemon_section(dir) +
-                   "[[sensor]]\nname = \"left_foot\"\ntransport = \"uart\"\ndevice = \"" +
-                   pty.path().string() + "\"\nprotocol = \"native\"\ncalibration = \"" + cal +
-                   "\"\n");
+  GaitdChild g(dir, daemon_section(dir) +
+                        "[[sensor]]\nname = \"left_foot\"\ntransport = \"uart\"\ndevice = \"" +
+                        pty.path().string() + "\"\nprotocol = \"native\"\ncalibration = \"" + cal +
+                        "\"\n");
   Client c(dir / "gaitd.sock");
   c.send("?WATCH={\"enable\":true};\n");
   std::vector<std::string> states;
