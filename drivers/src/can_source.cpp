@@ -1,5 +1,7 @@
 #include "gaitd/drivers/can_source.hpp"
 
+#include <linux/can/error.h>
+
 #include <cmath>
 #include <optional>
 #include <stdexcept>
@@ -144,10 +146,10 @@ class SocketCanSource final : public SampleSource {
               } else if (const auto* f = std::get_if<CanErrorFrame>(&e); f != nullptr) {
                 // Bus-off and error-passive are told (the link stays up, with this detail)
                 // when they begin and when they end; other error frames only count.
-                const std::string c = bus_condition(*f, iface);
-                if (c != kUnchanged && c != bus_condition_) {
-                  bus_condition_ = c;
-                  on_state(LinkState::kUp, c);
+                const std::optional<std::string> c = bus_condition(*f, iface);
+                if (c && *c != bus_condition_) {
+                  bus_condition_ = *c;
+                  on_state(LinkState::kUp, *c);
                 }
               }
             }) {}
@@ -164,20 +166,19 @@ class SocketCanSource final : public SampleSource {
   std::string describe() const override { return what_; }
 
  private:
-  static constexpr const char* kUnchanged = "\x01";
   // The bus condition an error frame starts ("vcan0: bus-off"), "" for one that ends it
-  // (restarted, back to error-active), kUnchanged for the others.
-  static std::string bus_condition(const CanErrorFrame& f, const std::string& iface) {
-    constexpr std::uint8_t kPassive = 0x10 | 0x20;  // CAN_ERR_CRTL_RX_PASSIVE | TX_PASSIVE
-    constexpr std::uint8_t kActive = 0x40;          // CAN_ERR_CRTL_ACTIVE
+  // (restarted, back to error-active), nothing for the others.
+  static std::optional<std::string> bus_condition(const CanErrorFrame& f,
+                                                  const std::string& iface) {
+    constexpr std::uint8_t kPassive = CAN_ERR_CRTL_RX_PASSIVE | CAN_ERR_CRTL_TX_PASSIVE;
     if (f.has(CanErrorClass::kBusOff))
       return iface + ": bus-off (" + drivers::describe(f) + ")";
     if (f.has(CanErrorClass::kController) && (f.data[1] & kPassive) != 0)
       return iface + ": error-passive (" + drivers::describe(f) + ")";
     if (f.has(CanErrorClass::kRestarted) ||
-        (f.has(CanErrorClass::kController) && (f.data[1] & kActive) != 0))
+        (f.has(CanErrorClass::kController) && (f.data[1] & CAN_ERR_CRTL_ACTIVE) != 0))
       return "";
-    return kUnchanged;
+    return std::nullopt;
   }
 
   CanDemux demux_;
