@@ -97,8 +97,13 @@ struct ClientServer::Client {
 
   std::uint64_t sent_lines = 0;
   std::uint64_t dropped_lines = 0;
+  std::uint64_t dropped_telemetry = 0;
   std::uint64_t missed_since_notice = 0;
-  std::uint64_t missed_in_a_row = 0;  // stream lines dropped since one was last accepted
+  std::uint64_t telemetry_since_notice = 0;
+  // Stream and telemetry lines dropped since the client last read (a write completed). Not
+  // reset by a line accepted: a client that never reads, watching ATT and strides, would
+  // otherwise stay connected while its strides trickle into the room ATT leaves.
+  std::uint64_t missed_in_a_row = 0;
 };
 
 ClientServer::ClientServer(boost::asio::io_context& io, ClientServerSettings settings,
@@ -408,18 +413,25 @@ void ClientServer::broadcast(std::string_view line, Priority priority,
 bool ClientServer::enqueue(const ClientPtr& c, LinePtr line, Priority priority) {
   if (priority == Priority::kReply)
     return enqueue_reply(c, std::move(line));
-  if (c->queued_bytes + line->size() > settings_.queue_bytes) {
+  const bool telemetry = priority == Priority::kTelemetry;
+  const std::size_t limit = telemetry
+                                ? std::min(settings_.telemetry_queue_bytes, settings_.queue_bytes)
+                                : settings_.queue_bytes;
+  if (c->queued_bytes + line->size() > limit) {
     if (c->missed_since_notice == 0)
-      spdlog::debug("client {}: queue full ({} bytes), dropping stream lines", c->id,
-                    c->queued_bytes);
+      spdlog::debug("client {}: queue full ({} bytes), dropping {} lines", c->id, c->queued_bytes,
+                    telemetry ? "telemetry" : "stream");
     ++c->dropped_lines;
     ++c->missed_since_notice;
+    if (telemetry) {
+      ++c->dropped_telemetry;
+      ++c->telemetry_since_notice;
+    }
     ++c->missed_in_a_row;
     if (c->missed_in_a_row > settings_.drop_limit)
       drop_client(c, fmt::format("not reading, {} lines dropped", c->missed_in_a_row), true);
     return false;
   }
-  c->missed_in_a_row = 0;
   if (c->missed_since_notice > 0) {
     queue_dropped_notice(c);  // in the gap's place, before this line
     if (!c->open)
@@ -444,12 +456,12 @@ bool ClientServer::enqueue_reply(const ClientPtr& c, LinePtr line) {
 }
 
 void ClientServer::queue_dropped_notice(const ClientPtr& c) {
-  const std::uint64_t missed = c->missed_since_notice;
+  const DropNotice notice{c->missed_since_notice, c->telemetry_since_notice, c->dropped_lines};
   c->missed_since_notice = 0;
-  c->missed_in_a_row = 0;
+  c->telemetry_since_notice = 0;
   if (!settings_.dropped_line)
     return;
-  enqueue_reply(c, make_line(settings_.dropped_line(missed, c->dropped_lines)));
+  enqueue_reply(c, make_line(settings_.dropped_line(notice)));
 }
 
 void ClientServer::do_write(const ClientPtr& c) {
@@ -485,6 +497,7 @@ void ClientServer::do_write(const ClientPtr& c) {
 }
 
 void ClientServer::on_written(const ClientPtr& c, std::size_t buffers) {
+  c->missed_in_a_row = 0;  // it reads
   for (std::size_t i = 0; i < buffers; ++i) {
     c->queued_bytes -= c->queue.front()->size();
     c->queue.pop_front();
@@ -496,11 +509,8 @@ void ClientServer::on_written(const ClientPtr& c, std::size_t buffers) {
       finish_close(c);
       return;
     }
-    if (c->missed_since_notice > 0) {
+    if (c->missed_since_notice > 0)
       queue_dropped_notice(c);  // the queue drained: the client has room again
-    } else {
-      c->missed_in_a_row = 0;
-    }
     return;
   }
   do_write(c);
@@ -612,7 +622,8 @@ std::vector<ClientInfo> ClientServer::clients() const {
   std::vector<ClientInfo> out;
   out.reserve(clients_.size());
   for (const auto& [id, c] : clients_) {
-    out.push_back({id, c->pid, c->uid, c->gid, c->sent_lines, c->dropped_lines, c->queued_bytes});
+    out.push_back({id, c->pid, c->uid, c->gid, c->sent_lines, c->dropped_lines,
+                   c->dropped_telemetry, c->queued_bytes});
   }
   return out;
 }

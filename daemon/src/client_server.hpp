@@ -4,9 +4,12 @@
 // Single-threaded: every member is called from the io_context's thread, every handler runs
 // there, nothing blocks it. Each client has a bounded write queue of shared line buffers, so a
 // slow or stalled client never delays the pipeline or the other clients:
-// - kStream lines (STRIDE, ATT, DEVICE pushes) are dropped while the client's queue holds more
-//   than queue_bytes; the client later gets dropped_line(missed, total) in their place, and is
-//   disconnected once it has missed more than drop_limit lines in a row.
+// - kStream lines (STRIDE, DEVICE pushes) are dropped while the client's queue holds more than
+//   queue_bytes; kTelemetry lines (ATT) already past telemetry_queue_bytes (less), so that a
+//   client falling behind loses telemetry first and keeps the rest of the room for the lines
+//   that matter. The client later gets dropped_line(notice) in their place, and is
+//   disconnected once it has missed more than drop_limit lines in a row, reading nothing in
+//   between.
 // - kReply lines are never dropped; one that would take the queue past hard_queue_bytes
 //   disconnects the client (it sends requests but does not read).
 //
@@ -33,6 +36,12 @@
 
 namespace gaitd::daemon {
 
+struct DropNotice {
+  std::uint64_t lines = 0;      // stream and telemetry lines missed since the last notice
+  std::uint64_t telemetry = 0;  // of them, telemetry lines
+  std::uint64_t total = 0;      // lines missed since connect
+};
+
 struct ClientServerSettings {
   std::string path = "/run/gaitd/gaitd.sock";
   unsigned mode = 0660;  // chmod of the socket file after bind
@@ -43,16 +52,17 @@ struct ClientServerSettings {
   // Longer request lines: on_line(id, "", LineStatus::kTooLong) once, as soon as the limit is
   // passed (without waiting for the newline), then the rest of that line is discarded.
   std::size_t max_line_bytes = 4096;
-  std::size_t max_clients = 256;               // beyond: refusal_line, then closed (logged)
-  std::size_t queue_bytes = 256 * 1024;        // soft limit: stream lines past it are dropped
-  std::size_t hard_queue_bytes = 1024 * 1024;  // a reply line past it disconnects the client
-  // A client that has missed more than this many stream lines in a row (none accepted in
-  // between) is disconnected.
+  std::size_t max_clients = 256;                   // beyond: refusal_line, then closed (logged)
+  std::size_t queue_bytes = 256 * 1024;            // soft limit: stream lines past it are dropped
+  std::size_t telemetry_queue_bytes = 128 * 1024;  // telemetry lines past it are dropped
+  std::size_t hard_queue_bytes = 1024 * 1024;      // a reply line past it disconnects the client
+  // A client that has missed more than this many stream and telemetry lines in a row, without
+  // reading any of its queue in between, is disconnected.
   std::uint64_t drop_limit = 10000;
   // The notice queued for a client that missed lines, in the gap's place: before the first
-  // stream line accepted after the gap, or when its queue has drained. lines: missed since the
-  // last notice; total: missed since connect. Must end with "\n". Empty function: no notice.
-  std::function<std::string(std::uint64_t lines, std::uint64_t total)> dropped_line;
+  // stream or telemetry line accepted after the gap, or when its queue has drained. Must end
+  // with "\n". Empty function: no notice.
+  std::function<std::string(const DropNotice&)> dropped_line;
   std::string refusal_line;  // sent to a connection refused for max_clients ("" = none)
   // How long close() / stop() wait for the last line to be written before closing anyway.
   std::chrono::milliseconds close_timeout{1000};
@@ -61,17 +71,19 @@ struct ClientServerSettings {
 
 enum class LineStatus { kOk, kTooLong };
 
-// kReply: never dropped (only the hard limit applies); kStream: may be dropped.
-enum class Priority { kReply, kStream };
+// kReply: never dropped (only the hard limit applies); kStream: may be dropped past
+// queue_bytes; kTelemetry: dropped first, past telemetry_queue_bytes.
+enum class Priority { kReply, kStream, kTelemetry };
 
 struct ClientInfo {
   std::uint64_t id = 0;
   pid_t pid = 0;  // SO_PEERCRED at accept
   uid_t uid = 0;
   gid_t gid = 0;
-  std::uint64_t sent_lines = 0;     // written to the socket
-  std::uint64_t dropped_lines = 0;  // stream lines dropped since connect
-  std::size_t queued_bytes = 0;     // queued or being written
+  std::uint64_t sent_lines = 0;         // written to the socket
+  std::uint64_t dropped_lines = 0;      // stream and telemetry lines dropped since connect
+  std::uint64_t dropped_telemetry = 0;  // of them, telemetry lines
+  std::size_t queued_bytes = 0;         // queued or being written
 };
 
 class ClientServer {
@@ -98,8 +110,8 @@ class ClientServer {
 
   void start();  // start accepting (connections before it wait in the backlog)
 
-  // Queues one line ("\n" appended when missing). False when dropped (kStream over the soft
-  // limit), when it disconnected the client, or when there is no such (open) client.
+  // Queues one line ("\n" appended when missing). False when dropped (kStream or kTelemetry
+  // over its limit), when it disconnected the client, or when there is no such (open) client.
   bool send(ClientId id, std::string line, Priority priority);
   // The same line to every client that filter accepts (empty filter: all), one shared buffer.
   // filter must not call into the server.

@@ -100,8 +100,10 @@ Daemon::Daemon(boost::asio::io_context& io, DaemonOptions options, Config config
   ss.queue_bytes = config_.client_queue_bytes;
   ss.hard_queue_bytes = std::max<std::size_t>(4 * config_.client_queue_bytes, 1 << 20);
   ss.drop_limit = config_.client_drop_limit;
-  ss.dropped_line = [](std::uint64_t lines, std::uint64_t total) {
-    return client::line(client::dropped(lines, total));
+  // ATT is dropped first: past half the queue, so that STRIDE and DEVICE keep the other half.
+  ss.telemetry_queue_bytes = config_.client_queue_bytes / 2;
+  ss.dropped_line = [](const DropNotice& n) {
+    return client::line(client::dropped(n.lines, n.telemetry, n.total));
   };
   ss.refusal_line = client::line(
       client::error("too many clients (limit " + std::to_string(config_.max_clients) + ")"));
@@ -610,7 +612,7 @@ void Daemon::send_attitude(Sensor& s) {
     if (!text)
       text = client::line(client::att(att_record(s)));
     c.last_att_t[s.index] = live.t_s;
-    server_->send(id, *text, Priority::kStream);
+    server_->send(id, *text, Priority::kTelemetry);
   }
 }
 

@@ -296,8 +296,11 @@ std::string watch_text(const Json& w) {
 }
 
 std::string dropped_text(const Json& d) {
+  // "att" since protocol 1.1: ATT objects are dropped first, so most often all of them.
+  const bool att_known = d.contains("att") && d["att"].is_number_unsigned();
+  const std::string which = !att_known ? "" : ", " + integer(d, "att") + " of them ATT";
   return "gaitctl: gaitd dropped " + integer(d, "lines") + " lines for this client (" +
-         integer(d, "total") + " in all): it reads too slowly\n";
+         integer(d, "total") + " in all" + which + "): it reads too slowly\n";
 }
 
 std::string devices_table(const Json& reply) {

@@ -735,10 +735,11 @@ Json error(std::string_view message) {
   return j;
 }
 
-Json dropped(std::uint64_t lines, std::uint64_t total) {
+Json dropped(std::uint64_t lines, std::uint64_t att, std::uint64_t total) {
   Json j;
   j["class"] = "DROPPED";
   j["lines"] = lines;
+  j["att"] = att;
   j["total"] = total;
   return j;
 }

@@ -15,6 +15,7 @@
 #include <atomic>
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -123,8 +124,10 @@ class TestClient {
   std::vector<std::string> lines_;
 };
 
-std::string dropped_notice(std::uint64_t lines, std::uint64_t total) {
-  return "DROPPED " + std::to_string(lines) + " " + std::to_string(total) + "\n";
+// "DROPPED lines total", with " telemetry N" when some of them were telemetry lines.
+std::string dropped_notice(const DropNotice& n) {
+  return "DROPPED " + std::to_string(n.lines) + " " + std::to_string(n.total) +
+         (n.telemetry > 0 ? " telemetry " + std::to_string(n.telemetry) : std::string()) + "\n";
 }
 
 class ClientServerTest : public ::testing::Test {
@@ -471,6 +474,83 @@ TEST_F(ClientServerTest, DroppedNoticeTakesTheGapsPlaceWhenRoomReturns) {
   ASSERT_GE(got.size(), 3u);
   EXPECT_EQ(got[got.size() - 2], "DROPPED 5 5");
   EXPECT_EQ(got[got.size() - 3], "a" + std::to_string(n - 6));  // the last accepted one
+}
+
+// A client behind on telemetry (ATT) loses telemetry first: once its queue holds more than
+// telemetry_queue_bytes, telemetry is dropped and stream lines (STRIDE) still go in, up to
+// queue_bytes. The notice says how many of the missed lines were telemetry.
+TEST_F(ClientServerTest, TelemetryIsDroppedBeforeStreamLines) {
+  auto s = settings();
+  s.queue_bytes = 16 * 1024;
+  s.telemetry_queue_bytes = 8 * 1024;
+  s.drop_limit = 1000000;
+  make_server(s);
+  TestClient slow(sock_path(), 4096);  // reads only at the end
+  ASSERT_TRUE(lines_arrive(slow, 1));
+  const ClientId id = connected_[0];
+  const std::string att = "att " + std::string(90, 'a');  // 95 bytes with its "\n"
+  const std::string stride = "stride " + std::string(88, 's');
+  // Fill the socket's buffers with telemetry until the queue itself grows.
+  int att_sent = 0;
+  while (info(id)->queued_bytes == 0 && att_sent < 100000) {
+    ASSERT_TRUE(server_->send(id, att, Priority::kTelemetry));
+    ++att_sent;
+  }
+  ASSERT_LT(att_sent, 100000) << "the socket never filled";
+  // Interleaved 20 : 1, as ATT and STRIDE are: every stride is accepted until the queue is
+  // full, telemetry stops at its own limit.
+  int strides_accepted = 0, atts_dropped = 0, atts_accepted_late = 0;
+  for (int i = 0; i < 2000; ++i) {
+    if (i % 20 == 0) {
+      if (!server_->send(id, stride + " " + std::to_string(i), Priority::kStream))
+        break;
+      ++strides_accepted;
+      continue;
+    }
+    if (server_->send(id, att, Priority::kTelemetry)) {
+      ++atts_accepted_late;
+      EXPECT_LE(info(id)->queued_bytes, s.telemetry_queue_bytes);
+    } else {
+      ++atts_dropped;
+    }
+  }
+  ASSERT_NE(info(id), nullptr);
+  const ClientInfo ci = *info(id);  // a copy: info() refreshes what it points into
+  // Strides went in after telemetry stopped: the half above telemetry_queue_bytes holds them,
+  // each after a DROPPED notice for the telemetry missed before it (notices are never
+  // dropped, and may pass queue_bytes by their own size).
+  constexpr std::size_t kNotice = 40;  // "DROPPED 20 1232 telemetry 19\n" and longer
+  EXPECT_GE(strides_accepted, static_cast<int>((16 - 8) * 1024 / (100 + kNotice)) - 1);
+  EXPECT_GT(atts_dropped, 0);
+  EXPECT_GT(ci.queued_bytes, s.telemetry_queue_bytes);
+  EXPECT_LE(ci.queued_bytes, s.queue_bytes + kNotice);
+  // Every line dropped so far was telemetry (the last stride refused aside).
+  EXPECT_EQ(ci.dropped_telemetry, static_cast<std::uint64_t>(atts_dropped));
+  EXPECT_GE(ci.dropped_lines, ci.dropped_telemetry);
+  EXPECT_LE(ci.dropped_lines, ci.dropped_telemetry + 1);
+
+  // Reading it all: every accepted stride arrives, and the notices count the telemetry.
+  ASSERT_TRUE(pump([&] {
+    slow.read_available();
+    return info(id)->queued_bytes == 0 && !slow.lines().empty() &&
+           slow.lines().back().rfind("DROPPED", 0) == 0;
+  }));
+  int strides_got = 0;
+  std::uint64_t missed = 0, missed_telemetry = 0, total = 0;
+  for (const std::string& l : slow.lines()) {
+    strides_got += l.rfind("stride ", 0) == 0 ? 1 : 0;
+    unsigned long long n = 0, t = 0, k = 0;
+    const int got = std::sscanf(l.c_str(), "DROPPED %llu %llu telemetry %llu", &n, &t, &k);
+    if (got >= 2) {
+      missed += n;
+      missed_telemetry += got == 3 ? k : 0;
+      total = t;
+    }
+  }
+  EXPECT_EQ(strides_got, strides_accepted);
+  EXPECT_EQ(missed, ci.dropped_lines);
+  EXPECT_EQ(missed_telemetry, ci.dropped_telemetry);
+  EXPECT_EQ(total, ci.dropped_lines);
 }
 
 TEST_F(ClientServerTest, ReplyPastTheHardLimitDisconnects) {

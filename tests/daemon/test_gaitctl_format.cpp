@@ -211,7 +211,7 @@ TEST(GaitctlFormat, StridesAndPoll) {
 }
 
 TEST(GaitctlFormat, VersionWatchDuration) {
-  EXPECT_EQ(version_text(client::version("0.4.0")), "gaitd 0.4.0, protocol 1.0\n");
+  EXPECT_EQ(version_text(client::version("0.4.0")), "gaitd 0.4.0, protocol 1.1\n");
   client::WatchState w;
   w.enable = true;
   EXPECT_EQ(watch_text(client::watch(w)), "# watching strides on all devices\n");
@@ -232,7 +232,7 @@ TEST(GaitctlWatchPrinter, CountsDataObjectsOnly) {
   client::WatchState w;
   w.enable = true;
   Step s = p.feed(text(client::version("0.4.0")));
-  EXPECT_EQ(s.out, "# gaitd 0.4.0, protocol 1.0\n");
+  EXPECT_EQ(s.out, "# gaitd 0.4.0, protocol 1.1\n");
   EXPECT_FALSE(s.exit_code);
   s = p.feed(text(client::devices({a_device()})));
   EXPECT_EQ(s.out.rfind("DEVICE left_foot: streaming", 0), 0u);
@@ -240,9 +240,14 @@ TEST(GaitctlWatchPrinter, CountsDataObjectsOnly) {
   EXPECT_EQ(s.out, "# watching strides on all devices\n" + stride_header(kUtc));
   s = p.feed(text(client::device(a_device())));
   EXPECT_FALSE(s.exit_code);
-  s = p.feed(text(client::dropped(5, 9)));
+  s = p.feed(text(client::dropped(5, 4, 9)));
   EXPECT_TRUE(s.out.empty());
-  EXPECT_NE(s.err.find("dropped 5 lines"), std::string::npos);
+  EXPECT_EQ(s.err,
+            "gaitctl: gaitd dropped 5 lines for this client (9 in all, 4 of them ATT): it reads "
+            "too slowly\n");
+  s = p.feed(R"({"class":"DROPPED","lines":5,"total":9})");  // protocol 1.0: no "att"
+  EXPECT_EQ(s.err,
+            "gaitctl: gaitd dropped 5 lines for this client (9 in all): it reads too slowly\n");
   s = p.feed(text(a_stride()));
   EXPECT_EQ(s.out, stride_row(a_stride(), kUtc));
   EXPECT_FALSE(s.exit_code);
@@ -277,9 +282,10 @@ TEST(GaitctlWatchPrinter, JsonShutdownErrorAndVersionMismatch) {
 
   Json v2 = client::version("9.0");
   v2["proto_major"] = 2;
+  v2["proto_minor"] = 0;
   const Step old = t.feed(text(v2));
   EXPECT_EQ(old.exit_code, 1);
-  EXPECT_EQ(old.err, "gaitctl: gaitd speaks protocol 2.0, this gaitctl speaks 1.0\n");
+  EXPECT_EQ(old.err, "gaitctl: gaitd speaks protocol 2.0, this gaitctl speaks 1.1\n");
 }
 
 TEST(GaitctlReplyPrinter, WaitsForItsReply) {

@@ -3,7 +3,8 @@
 //   180 healthy watchers (every tenth also streams attitude at 10 Hz, like a live display),
 //    10 stalled flooders: attitude at the highest rate, never read (the drop limit),
 //    10 stalled talkers: pipeline requests, never read (the hard limit on replies),
-//     5 slow readers: attitude at 20 Hz (at 10x), stop reading for 4 s, then read again.
+//     5 slow readers: attitude at 20 Hz (at 10x), stop reading for 4 s, then read again:
+//       they lose ATT (dropped first) but no stride.
 // Checked: every healthy client receives every stride the store holds from its subscription
 // on (in practice all of them), in order, exactly as stored, and no DROPPED; the slow readers get
 // DROPPED notices that add up and stay connected; every stalled client is disconnected, the
@@ -165,6 +166,7 @@ struct Conn {
   std::uint64_t out_of_order = 0;
   std::uint64_t strides = 0, atts = 0, lines = 0, shutdowns = 0;
   std::uint64_t dropped_notices = 0, dropped_lines_sum = 0, dropped_total_last = 0;
+  std::uint64_t dropped_att_sum = 0;  // of dropped_lines_sum, ATT objects (DROPPED "att")
   std::uint64_t dropped_inconsistent = 0;
   std::vector<std::string> errors;
   std::string status;       // the last STATUS object
@@ -256,6 +258,7 @@ void handle_line(Conn& c, std::string_view line) {
     const auto lines = field_u64(line, "lines").value_or(0);
     const auto total = field_u64(line, "total").value_or(0);
     c.dropped_lines_sum += lines;
+    c.dropped_att_sum += field_u64(line, "att").value_or(0);
     if (lines == 0 || total != c.dropped_lines_sum)
       ++c.dropped_inconsistent;
     c.dropped_total_last = total;
@@ -579,9 +582,11 @@ TEST(Load, TwoHundredWatchersTwentyStalledEveryStrideDeliveredMemoryBounded) {
   for (const Conn& c : conns) {
     if (c.kind == Kind::kSlow)
       std::printf(
-          "[load] slow client: %llu DROPPED notices, %llu lines dropped, %llu strides, %llu ATT\n",
+          "[load] slow client: %llu DROPPED notices, %llu lines dropped (%llu ATT), %llu strides, "
+          "%llu ATT\n",
           static_cast<unsigned long long>(c.dropped_notices),
           static_cast<unsigned long long>(c.dropped_lines_sum),
+          static_cast<unsigned long long>(c.dropped_att_sum),
           static_cast<unsigned long long>(c.strides), static_cast<unsigned long long>(c.atts));
   }
   std::printf(
@@ -626,12 +631,9 @@ TEST(Load, TwoHundredWatchersTwentyStalledEveryStrideDeliveredMemoryBounded) {
   // order, up to the last; nothing dropped. (Counted over all clients, one failure line per
   // kind.)
   EXPECT_TRUE(stored_contiguous) << "the store's stride indices have gaps";
-  int healthy_checked = 0, not_all = 0, disordered = 0, dropping = 0, no_shutdown = 0, errs = 0;
-  std::uint64_t fewest = ~0ull, late_subscribed = 0;
-  for (const Conn& c : conns) {
-    if (c.kind != Kind::kHealthy)
-      continue;
-    ++healthy_checked;
+  std::uint64_t late_subscribed = 0;
+  // Whether c has every stored stride of every foot from its subscription on, as stored.
+  auto has_every_stride = [&](const Conn& c) {
     bool all = c.watch_unix_s > 0 && c.stride_hash.size() == stored.size();
     for (const auto& [name, list] : stored) {
       const auto it = c.stride_hash.find(name);
@@ -650,7 +652,15 @@ TEST(Load, TwoHundredWatchersTwentyStalledEveryStrideDeliveredMemoryBounded) {
           std::equal(it->second.begin(), it->second.end(), list.begin() + static_cast<long>(first));
       all = all && suffix;
     }
-    not_all += all ? 0 : 1;
+    return all;
+  };
+  int healthy_checked = 0, not_all = 0, disordered = 0, dropping = 0, no_shutdown = 0, errs = 0;
+  std::uint64_t fewest = ~0ull;
+  for (const Conn& c : conns) {
+    if (c.kind != Kind::kHealthy)
+      continue;
+    ++healthy_checked;
+    not_all += has_every_stride(c) ? 0 : 1;
     fewest = std::min(fewest, c.strides);
     disordered += c.out_of_order > 0 ? 1 : 0;
     dropping += c.dropped_notices > 0 ? 1 : 0;
@@ -669,12 +679,16 @@ TEST(Load, TwoHundredWatchersTwentyStalledEveryStrideDeliveredMemoryBounded) {
   EXPECT_EQ(no_shutdown, 0) << "healthy clients without SHUTDOWN at the end";
   EXPECT_EQ(errs, 0) << "healthy clients that got ERROR";
   // Slow readers: DROPPED notices that add up, and still connected at the end (SHUTDOWN).
+  // ATT is dropped first (past half the queue): all they missed was ATT, never a stride.
   for (const Conn& c : conns) {
     if (c.kind != Kind::kSlow)
       continue;
     EXPECT_GE(c.dropped_notices, 1u);
     EXPECT_GT(c.dropped_lines_sum, 0u);
     EXPECT_LT(c.dropped_lines_sum, kDropLimit);
+    EXPECT_EQ(c.dropped_att_sum, c.dropped_lines_sum) << "a slow client lost more than ATT";
+    EXPECT_TRUE(has_every_stride(c)) << "a slow client lost strides";
+    EXPECT_EQ(c.out_of_order, 0u);
     EXPECT_EQ(c.dropped_inconsistent, 0u);
     EXPECT_EQ(c.shutdowns, 1u) << "a slow client was disconnected";
     EXPECT_GT(c.strides, 0u);

@@ -366,7 +366,7 @@ TEST(ClientWatch, ApplyWatch) {
 
 TEST(ClientEncode, VersionWatchErrorDroppedShutdown) {
   EXPECT_EQ(line(version("0.4.0")),
-            R"({"class":"VERSION","release":"0.4.0","proto_major":1,"proto_minor":0})"
+            R"({"class":"VERSION","release":"0.4.0","proto_major":1,"proto_minor":1})"
             "\n");
   WatchState w;
   EXPECT_EQ(line(watch(w)),
@@ -377,8 +377,8 @@ TEST(ClientEncode, VersionWatchErrorDroppedShutdown) {
   EXPECT_EQ(line(error("unknown command ?FOO")),
             R"({"class":"ERROR","message":"unknown command ?FOO"})"
             "\n");
-  EXPECT_EQ(line(dropped(3, 10)), R"({"class":"DROPPED","lines":3,"total":10})"
-                                  "\n");
+  EXPECT_EQ(line(dropped(3, 2, 10)), R"({"class":"DROPPED","lines":3,"att":2,"total":10})"
+                                     "\n");
   EXPECT_EQ(line(shutdown("gaitd stopping (SIGTERM)")),
             "{\"class\":\"SHUTDOWN\",\"message\":\"gaitd stopping (SIGTERM)\"}\n");
 }

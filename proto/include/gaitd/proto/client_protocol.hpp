@@ -25,7 +25,7 @@ using Json = nlohmann::ordered_json;
 
 // minor: compatible additions (new objects, new fields, new optional keys); major: breaking.
 inline constexpr int kProtoMajor = 1;
-inline constexpr int kProtoMinor = 0;
+inline constexpr int kProtoMinor = 1;                  // 1.1: DROPPED "att"; idle clients closed
 inline constexpr std::size_t kMaxRequestBytes = 4096;  // one request line, without "\n"
 inline constexpr std::uint64_t kDefaultStridesLimit = 100;
 inline constexpr std::uint64_t kMaxStridesLimit = 1000;
@@ -164,7 +164,8 @@ Json status(const StatusInfo& info);
 Json poll(double now_unix_s, std::size_t active, std::vector<Json> strides, std::vector<Json> atts);
 Json strides_reply(const StridesReq& request, std::vector<Json> strides, bool more);
 Json error(std::string_view message);
-Json dropped(std::uint64_t lines, std::uint64_t total);
+// lines: missed since the last DROPPED; att: of them, ATT objects; total: since connecting.
+Json dropped(std::uint64_t lines, std::uint64_t att, std::uint64_t total);
 Json shutdown(std::string_view message);
 
 // Compact dump + "\n". Invalid UTF-8 is replaced by U+FFFD; never throws.
