@@ -59,7 +59,8 @@ using Words = std::initializer_list<std::string_view>;
 constexpr auto kTopKeys = std::to_array<std::string_view>({"daemon", "estimator", "sensor"});
 constexpr auto kDaemonKeys = std::to_array<std::string_view>(
     {"socket", "socket_mode", "socket_group", "store", "record_dir", "log_level", "stale_after_s",
-     "max_clients", "client_queue_bytes", "client_drop_limit", "watch_rate_max_hz"});
+     "max_clients", "client_queue_bytes", "client_drop_limit", "client_idle_timeout_s",
+     "watch_rate_max_hz"});
 constexpr auto kEstimatorKeys = std::to_array<std::string_view>({"detector",
                                                                  "cycles_per_update",
                                                                  "slerp",
@@ -461,6 +462,7 @@ class Reader {
     opt_count(t, p, "client_queue_bytes", 4096, std::int64_t{1} << 32, &c.client_queue_bytes);
     opt_count(t, p, "client_drop_limit", 1, std::numeric_limits<std::int64_t>::max(),
               &c.client_drop_limit);
+    opt_number(t, p, "client_idle_timeout_s", &c.client_idle_timeout_s, Bound::kNonNegative);
     opt_number(t, p, "watch_rate_max_hz", &c.watch_rate_max_hz, Bound::kPositive);
   }
 

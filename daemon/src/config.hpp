@@ -100,9 +100,11 @@ struct Config {
   std::size_t max_clients = 256;   // connected clients at most
   std::size_t client_queue_bytes = 262144;  // output queued for one client at most, bytes
   std::size_t client_drop_limit = 10000;    // messages dropped for a slow client: disconnected
-  double watch_rate_max_hz = 100.0;         // highest ?WATCH rate a client may ask for, Hz
-  est::EstimatorSettings estimator;         // rate_hz is per sensor (SensorConfig::rate_hz)
-  std::vector<SensorConfig> sensors;        // at least one
+  // A client that does not watch and has sent no request for this long is closed, s; 0: never.
+  double client_idle_timeout_s = 60.0;
+  double watch_rate_max_hz = 100.0;   // highest ?WATCH rate a client may ask for, Hz
+  est::EstimatorSettings estimator;   // rate_hz is per sensor (SensorConfig::rate_hz)
+  std::vector<SensorConfig> sensors;  // at least one
 
   // The estimator's settings for one sensor (its rate_hz filled in).
   est::EstimatorSettings estimator_for(const SensorConfig& s) const;

@@ -80,6 +80,8 @@ struct Daemon::SourceSlot {
   std::string interface;             // a CAN bus: its interface
   std::ofstream candump;             // a CAN bus with a recorded sensor: every frame, candump -L
   std::string candump_path;
+  std::uint64_t drops_logged = 0;                         // counters().drops when last logged
+  std::chrono::steady_clock::time_point drops_logged_at;  // epoch: never yet
 };
 
 Daemon::Daemon(boost::asio::io_context& io, DaemonOptions options, Config config)
@@ -704,7 +706,9 @@ void Daemon::tick() {
   for (auto& slot : sources_) {
     if (slot->candump.is_open())
       slot->candump.flush();
+    log_drops(*slot, now);
   }
+  close_idle_clients(now);
   if (now - last_status_ >= kStatusEvery) {
     last_status_ = now;
     notifier_.status(summary());
@@ -714,6 +718,51 @@ void Daemon::tick() {
     if (!ec)
       tick();
   });
+}
+
+// Frames the kernel dropped (a CAN socket's queue overflowed: gaitd did not read in time, or
+// the bus carries more than the buffer holds): the first at once, then at most one line per
+// kDropLogEvery with what was dropped meanwhile. Counted in DEVICE either way.
+void Daemon::log_drops(SourceSlot& slot, Clock::time_point now) {
+  constexpr auto kDropLogEvery = std::chrono::seconds(10);
+  if (!slot.source)
+    return;
+  const std::uint64_t drops = slot.source->counters().drops;
+  if (drops <= slot.drops_logged ||
+      (slot.drops_logged_at != Clock::time_point{} && now - slot.drops_logged_at < kDropLogEvery))
+    return;
+  const std::uint64_t n = drops - slot.drops_logged;
+  const std::string why =
+      slot.drops_logged != 0
+          ? std::string()
+          : fmt::format(
+                "; the socket's receive queue overflowed: gaitd did not read in time "
+                "(reported at most every {} s)",
+                kDropLogEvery.count());
+  spdlog::warn("{}: the kernel dropped {} frame{} ({} since the start){}", slot.source->describe(),
+               n, n == 1 ? "" : "s", drops, why);
+  slot.drops_logged = drops;
+  slot.drops_logged_at = now;
+}
+
+// Like gpsd's: a connection that neither asks nor watches holds a client slot for nothing (a
+// crashed or stuck client, a port scanner). Watching clients may stay silent for ever.
+void Daemon::close_idle_clients(Clock::time_point now) {
+  if (config_.client_idle_timeout_s <= 0.0)
+    return;
+  const auto limit = std::chrono::duration<double>(config_.client_idle_timeout_s);
+  std::vector<ClientServer::ClientId> idle;
+  for (const auto& [id, c] : clients_) {
+    if (!c.watch.enable && now - c.last_request > limit)
+      idle.push_back(id);
+  }
+  for (const ClientServer::ClientId id : idle) {
+    const std::string secs = fmt::format("{:g}", config_.client_idle_timeout_s);
+    server_->close(id,
+                   client::line(client::error("no request for " + secs +
+                                              " s while not watching: closing the connection")),
+                   "idle, no request for " + secs + " s");
+  }
 }
 
 std::string Daemon::summary() const {
@@ -820,7 +869,9 @@ client::StatusInfo Daemon::status_info() const {
 // --- clients ------------------------------------------------------------------------------
 
 void Daemon::on_connect(ClientServer::ClientId id) {
-  clients_[id] = ClientState{};
+  ClientState cs;
+  cs.last_request = Clock::now();
+  clients_[id] = std::move(cs);
   server_->send(id, client::line(client::version(kRelease)), Priority::kReply);
 }
 
@@ -834,6 +885,8 @@ void Daemon::reply(ClientServer::ClientId id, const client::Json& j) {
 }
 
 void Daemon::on_line(ClientServer::ClientId id, std::string_view line, LineStatus status) {
+  if (auto it = clients_.find(id); it != clients_.end())
+    it->second.last_request = Clock::now();
   if (status == LineStatus::kTooLong) {
     if (log_bad_request(id))
       spdlog::warn("client {}: request longer than {} bytes refused", id, client::kMaxRequestBytes);

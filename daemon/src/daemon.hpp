@@ -60,6 +60,7 @@ class Daemon {
     proto::client::WatchState watch;
     std::map<std::size_t, double> last_att_t;  // per sensor: sensor time of the last ATT sent
     std::uint64_t bad_requests = 0;            // answered with ERROR, for the log's rate limit
+    std::chrono::steady_clock::time_point last_request;  // connect, or the last request line
   };
 
   drivers::SampleSource::SampleHandler sample_handler(std::size_t slot);
@@ -77,6 +78,8 @@ class Daemon {
   void on_link(Sensor& s, drivers::LinkState state, const std::string& detail);
   void on_source_done(std::size_t slot, std::exception_ptr e);
   void tick();
+  void close_idle_clients(std::chrono::steady_clock::time_point now);
+  void log_drops(SourceSlot& slot, std::chrono::steady_clock::time_point now);
   // Pushes DEVICE to watchers when the state changes, or when detail_changed.
   void update_state(Sensor& s, std::chrono::steady_clock::time_point now,
                     bool detail_changed = false);

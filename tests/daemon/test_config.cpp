@@ -134,6 +134,7 @@ void expect_default_daemon(const Config& c) {
   EXPECT_EQ(c.max_clients, d.max_clients);
   EXPECT_EQ(c.client_queue_bytes, d.client_queue_bytes);
   EXPECT_EQ(c.client_drop_limit, d.client_drop_limit);
+  EXPECT_EQ(c.client_idle_timeout_s, d.client_idle_timeout_s);
   EXPECT_EQ(c.watch_rate_max_hz, d.watch_rate_max_hz);
 }
 
@@ -165,7 +166,7 @@ TEST(ConfigExample, ParsesWithTheDocumentedDefaults) {
   expect_default_daemon(c);
   expect_default_estimator(c.estimator);
   expect_feet(c);
-  EXPECT_EQ(c.sensors[0].line, 127U);  // its [[sensor]] header
+  EXPECT_EQ(c.sensors[0].line, 132U);  // its [[sensor]] header
 }
 
 // Every "#key = value" line of the example, uncommented, gives the same configuration: the
@@ -182,7 +183,7 @@ TEST_F(ConfigTest, ExampleDefaultsUncommentedAreTheDefaults) {
     }
     uncommented += line + "\n";
   }
-  EXPECT_EQ(n, 11 + 28 + 3 + 5 + 6);  // [daemon], [estimator], its two tables, left_foot
+  EXPECT_EQ(n, 12 + 28 + 3 + 5 + 6);  // [daemon], [estimator], its two tables, left_foot
   const Config c = parse(uncommented);
   expect_default_daemon(c);
   expect_default_estimator(c.estimator, 1e-5);  // deg/s written with 6 digits
@@ -264,6 +265,7 @@ stale_after_s = 2
 max_clients = 3
 client_queue_bytes = 8192
 client_drop_limit = 5
+client_idle_timeout_s = 0
 watch_rate_max_hz = 50.0
 [estimator]
 detector = "gyro"
@@ -299,6 +301,7 @@ gamma = 2.0
   EXPECT_EQ(c.max_clients, 3U);
   EXPECT_EQ(c.client_queue_bytes, 8192U);
   EXPECT_EQ(c.client_drop_limit, 5U);
+  EXPECT_EQ(c.client_idle_timeout_s, 0.0);
   EXPECT_EQ(c.watch_rate_max_hz, 50.0);
   const est::EstimatorSettings& e = c.estimator;
   EXPECT_EQ(e.detector, est::DetectorKind::kGyro);
@@ -323,7 +326,7 @@ gamma = 2.0
   EXPECT_NEAR(e.shoe_detector.sigma_gyro_radps, 18.0 * kPi / 180.0, 1e-15);
   EXPECT_EQ(e.shoe_detector.gamma, 2.0);
   EXPECT_EQ(c.estimator_for(c.sensors[0]).rate_hz, 200.0);
-  EXPECT_EQ(c.sensors[0].line, 37U);
+  EXPECT_EQ(c.sensors[0].line, 38U);
 }
 
 TEST_F(ConfigTest, SimKeysAndShoeGravityOfItsOwn) {
@@ -539,6 +542,8 @@ TEST_F(ConfigTest, ValuesOutOfRange) {
   const std::string s = kSimSensor;
   expect_error("[daemon]\nmax_clients = 0\n" + s, 2, {"daemon.max_clients: must be in [1, "});
   expect_error("[daemon]\nstale_after_s = -1\n" + s, 2, {"daemon.stale_after_s: must be > 0"});
+  expect_error("[daemon]\nclient_idle_timeout_s = -5\n" + s, 2,
+               {"daemon.client_idle_timeout_s: must be >= 0"});
   expect_error("[daemon]\nstale_after_s = nan\n" + s, 2,
                {"daemon.stale_after_s: expected a finite"});
   expect_error("[daemon]\nlog_level = \"verbose\"\n" + s, 2,

@@ -835,6 +835,11 @@ TEST(GaitdVcanFaults, FloodAtBusSaturationIsCountedAndStridesGoOn) {
   if (drops + backlog > 0) {
     EXPECT_GT(counter(d, "decode_errors") + gaps, 0u) << status.dump();
   }
+  // Kernel drops are logged too, rate-limited (the first report at once, then one per 10 s).
+  if (drops > 0) {
+    EXPECT_NE(r.log().find("the kernel dropped"), std::string::npos)
+        << "gaitd logged nothing about " << drops << " dropped frames";
+  }
   // Strides throughout: nodes 1..15 send only in the flood, so their strides are the flood's
   // (invalid ones too: frames were lost); node 0 gives valid ones after it.
   int flood_strides = 0, sensors_with_strides = 0;

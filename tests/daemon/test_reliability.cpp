@@ -304,12 +304,14 @@ TEST(Reliability, StalledIoContextStopsTheWatchdogPings) {
 // --- abusive clients ------------------------------------------------------------------------
 
 // Clients that send garbage, too much, never read, never send or leave mid-line: each gets
-// ERRORs or is disconnected, with a log line; a healthy watcher gets every stride meanwhile.
+// ERRORs or is disconnected, with a log line; a healthy watcher gets every stride meanwhile,
+// and is not taken for idle however long it stays silent.
 // (The plain bad requests over one connection: Gaitd.AnswersEveryRequestAndRefusesBadOnes.)
 TEST(Reliability, AbusiveClientsAreAnsweredOrDroppedOthersCarryOn) {
   TempDir dir;
-  GaitdChild g(
-      dir, daemon_section(dir, "client_queue_bytes = 65536") + sim_sensor("left_foot", 0.0, 8.0));
+  constexpr auto kIdle = 2s;  // client_idle_timeout_s
+  GaitdChild g(dir, daemon_section(dir, "client_queue_bytes = 65536\nclient_idle_timeout_s = 2") +
+                        sim_sensor("left_foot", 0.0, 8.0));
   // Client ids are given in connection order from 1; each connection below is accepted (its
   // VERSION read) before the next is made.
   Client healthy(dir / "gaitd.sock");
@@ -323,8 +325,10 @@ TEST(Reliability, AbusiveClientsAreAnsweredOrDroppedOthersCarryOn) {
   };
   healthy_gets_a_stride("start");
 
-  // 2: connects and never sends. It stays (VERSION only), costing a slot of max_clients.
+  // 2: connects and never sends: after client_idle_timeout_s an ERROR, then the end (checked
+  // below, once the others are done).
   Client idle(dir / "gaitd.sock");
+  const auto idle_since = std::chrono::steady_clock::now();
   ASSERT_TRUE(idle.next("VERSION"));
   EXPECT_TRUE(g.log_has("client 2 connected (pid " + std::to_string(getpid())));
 
@@ -448,8 +452,22 @@ TEST(Reliability, AbusiveClientsAreAnsweredOrDroppedOthersCarryOn) {
       g.log_has("client 7 (pid " + std::to_string(getpid()) + ") disconnected: closed by client"));
   healthy_gets_a_stride("a client that left mid-line");
 
+  // 2, the idle one: told why, then closed, not before the time-out.
+  {
+    auto e = idle.next("ERROR", kIdle + 5s);
+    ASSERT_TRUE(e) << g.log();
+    EXPECT_GE(std::chrono::steady_clock::now() - idle_since, kIdle);
+    EXPECT_EQ((*e)["message"], "no request for 2 s while not watching: closing the connection");
+    EXPECT_FALSE(idle.line(5s));
+    EXPECT_TRUE(idle.eof());
+    EXPECT_TRUE(g.log_has("client 2 (pid " + std::to_string(getpid()) +
+                          ") disconnected: idle, no request for 2 s"));
+  }
+  // The healthy watcher has not sent a line for longer than that, and is still served.
+  healthy_gets_a_stride("the idle client's time-out");
+
   // The healthy watcher missed nothing (consecutive indices, no DROPPED notice); gaitd has
-  // the healthy and the idle client.
+  // only the healthy client left.
   for (std::size_t i = 1; i < indices.size(); ++i)
     EXPECT_EQ(indices[i], indices[i - 1] + 1);
   for (const Json& j : healthy.skipped())
@@ -457,7 +475,7 @@ TEST(Reliability, AbusiveClientsAreAnsweredOrDroppedOthersCarryOn) {
   healthy.send("?STATUS;\n");
   auto st = healthy.next("STATUS");
   ASSERT_TRUE(st);
-  EXPECT_EQ((*st)["clients"], 2);
+  EXPECT_EQ((*st)["clients"], 1);
   EXPECT_TRUE(g.child().running());
 }
 
