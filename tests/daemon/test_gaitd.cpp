@@ -456,13 +456,6 @@ CtlRun gaitctl(const TempDir& dir, std::vector<std::string> args) {
   return r;
 }
 
-std::size_t count(const std::string& text, const std::string& what) {
-  std::size_t n = 0;
-  for (auto p = text.find(what); p != std::string::npos; p = text.find(what, p + 1))
-    ++n;
-  return n;
-}
-
 // gaitctl against a running gaitd: every command, text and JSON, its limits and exit codes.
 TEST(Gaitctl, TalksToARunningGaitd) {
   TempDir dir;

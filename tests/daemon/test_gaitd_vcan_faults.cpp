@@ -7,7 +7,8 @@
 //    socket: vcan passes them to every socket whose CAN_RAW_ERR_FILTER has the class);
 //  - the sensor goes silent (gaitd-sim --pause-at) and comes back, then is power-cycled
 //    (killed and started again: its counter and clock start over);
-//  - 16 sensors at 250 Hz flood the bus at its classic saturation rate (~8,000 frames/s).
+//  - 16 sensors at 250 Hz flood the bus at its classic saturation rate (~8,000 frames/s);
+//  - gaitd is held up (a test fault hook) while a burst overflows its socket's queue.
 // The link taken down and up, two feet on one bus and the driver's own fault handling are
 // covered by test_gaitd_vcan.cpp and tests/vcan/test_socketcan_vcan.cpp; not repeated here.
 // Lines starting with "FIGURE" are the measured figures (docs/reliability.md).
@@ -541,6 +542,63 @@ TEST(GaitdVcanFaults, BusOffIsToldToClientsAndLogged) {
   ASSERT_TRUE(r.watch->valid_strides("left_foot", 1, 10s)) << "no strides after the restart";
   std::cout << "FIGURE bus-off: pushed DEVICE naming it: " << (told ? "yes" : "NO") << "; ?DEVICE "
             << counters_of(d) << "\n";
+}
+
+// gaitd held up (the test fault hook stalls its io_context) while a burst arrives: the
+// socket's queue overflows, and the frames the kernel dropped are counted in DEVICE and
+// logged, once at once and then at most every 10 s; the strides go on.
+TEST(GaitdVcanFaults, KernelDropsAreCountedLoggedRateLimitedAndStridesGoOn) {
+  const Deadline deadline(40);
+  constexpr int kBurst = 4000;  // far more than net.core.rmem_default (212,992 B) holds
+  Rig r(env_or("GAITD_VCAN_IF1", "vcan1"));
+  setenv("GAITD_TEST_STALL_MS", "700", 1);
+  ASSERT_NO_FATAL_FAILURE(r.start_one_foot());
+  unsetenv("GAITD_TEST_STALL_MS");
+  step("strides before");
+  ASSERT_TRUE(r.watch->valid_strides("left_foot", 1, 20s)) << "no strides before the burst";
+  ASSERT_EQ(counter(device_of(r.sock, "left_foot"), "drops"), 0u);
+  RawCan can(r.iface);
+  std::vector<can_frame> burst(kBurst);
+  for (can_frame& k : burst) {
+    k.can_id = 0x7F0;  // no sensor's: read and counted, not decoded
+    k.len = 8;
+  }
+  auto stall_and_burst = [&] {
+    const std::size_t before = count(r.log(), "stall over");
+    r.gaitd->signal(SIGUSR2);
+    std::this_thread::sleep_for(100ms);  // the stall has begun
+    EXPECT_EQ(can.send_many(burst.data(), burst.size()), burst.size());
+    const auto end = Clock::now() + 3s;
+    while (count(r.log(), "stall over") == before && Clock::now() < end)
+      std::this_thread::sleep_for(20ms);
+  };
+  step("first burst");
+  stall_and_burst();
+  // The overflow is reported with the next frame queued (the sensor sends 400 per second).
+  std::uint64_t drops = 0;
+  for (int i = 0; i < 20 && drops == 0; ++i) {
+    std::this_thread::sleep_for(100ms);
+    drops = counter(device_of(r.sock, "left_foot"), "drops");
+  }
+  EXPECT_GT(drops, 0u) << "no frame dropped: the burst fitted in the socket's queue";
+  std::this_thread::sleep_for(300ms);  // the next tick (100 ms) logs it
+  EXPECT_EQ(count(r.log(), "the kernel dropped"), 1u) << r.log();
+  EXPECT_NE(r.log().find("the kernel dropped " + std::to_string(drops) + " frame"),
+            std::string::npos)
+      << r.log();
+  step("second burst, within 10 s");
+  stall_and_burst();
+  std::uint64_t drops2 = drops;
+  for (int i = 0; i < 20 && drops2 == drops; ++i) {
+    std::this_thread::sleep_for(100ms);
+    drops2 = counter(device_of(r.sock, "left_foot"), "drops");
+  }
+  EXPECT_GT(drops2, drops);
+  std::this_thread::sleep_for(300ms);
+  EXPECT_EQ(count(r.log(), "the kernel dropped"), 1u) << "not rate-limited:\n" << r.log();
+  ASSERT_TRUE(r.watch->valid_strides("left_foot", 1, 10s)) << "no strides after the bursts";
+  std::cout << "FIGURE kernel drops: " << drops << " frames dropped in the first 0.7 s stall, "
+            << drops2 - drops << " in the second; logged once" << std::endl;
 }
 
 // ---------------------------------------------------------------------------------------

@@ -44,13 +44,6 @@ std::string sim_sensor(const std::string& name, double phase_offset_s, double sp
   return o.str();
 }
 
-std::size_t count(const std::string& text, const std::string& what) {
-  std::size_t n = 0;
-  for (auto p = text.find(what); p != std::string::npos; p = text.find(what, p + 1))
-    ++n;
-  return n;
-}
-
 // --- crash safety ---------------------------------------------------------------------------
 
 // The SQLite file, opened directly (not through gaitd's Store).
