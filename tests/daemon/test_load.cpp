@@ -445,8 +445,15 @@ TEST(Load, TwoHundredWatchersTwentyStalledEveryStrideDeliveredMemoryBounded) {
   };
 
   const auto run_end = t0 + std::chrono::duration<double>(seconds);
+  // The monitor asks for the status every 5 s, as a lab's monitoring display would (a client
+  // that neither watches nor asks is closed after client_idle_timeout_s, 60 s).
+  auto next_status = Clock::now() + 5s;
   while (Clock::now() < run_end) {
     poll_round(50);
+    if (Clock::now() >= next_status) {
+      ASSERT_TRUE(send_all(conns[0].fd, "?STATUS;\n")) << "the monitor was disconnected";
+      next_status += 5s;
+    }
     if (Clock::now() >= next_sample) {
       sample_rss();
       next_sample += 250ms;
@@ -463,6 +470,7 @@ TEST(Load, TwoHundredWatchersTwentyStalledEveryStrideDeliveredMemoryBounded) {
   }
   ASSERT_TRUE(g.running()) << g.log_tail();
   // Who is still connected, from gaitd: the monitor, the healthy and the slow clients.
+  conns[0].status.clear();
   ASSERT_TRUE(send_all(conns[0].fd, "?STATUS;\n"));
   {
     const auto end = Clock::now() + 10s;
