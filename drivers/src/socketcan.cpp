@@ -1,8 +1,9 @@
 // SocketCAN transport on Boost.Asio (see socketcan.hpp).
 //
-// Reading: async_wait(wait_read) on a posix::stream_descriptor, then recvmsg() without
-// blocking until EAGAIN, because the drop counter (SO_RXQ_OVFL) and the time stamp
-// (SO_TIMESTAMPNS) come as ancillary data, which async_read cannot return. The descriptor is
+// Reading: async_wait(wait_read) on a posix::stream_descriptor, then recvmmsg() without
+// blocking until EAGAIN (up to kRecvBatch frames per system call: a saturated bus is 8,000
+// frames/s), because the drop counter (SO_RXQ_OVFL) and the time stamp (SO_TIMESTAMPNS) come
+// as ancillary data, which async_read cannot return. The descriptor is
 // registered edge-triggered, so every wake reads until EAGAIN (yielding to other handlers with
 // post() after a few batches, without waiting for a new edge).
 //
@@ -21,6 +22,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <array>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -52,6 +54,10 @@ namespace {
 
 constexpr std::size_t kMaxInterfaceName = IFNAMSIZ - 1;
 constexpr std::size_t kBatchesPerWake = 4;  // then post() the rest, to let others run
+constexpr std::size_t kRecvBatch = 32;      // messages per recvmmsg() at most
+// Ancillary data of one message: its time stamp and the socket's drop counter.
+constexpr std::size_t kControlBytes =
+    CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(std::uint32_t));
 
 // Owns a file descriptor until it is released to the stream_descriptor.
 class UniqueFd {
@@ -570,16 +576,17 @@ class SocketCanReceiver::Impl final : public SocketLink {
   void read_available() {
     const std::uint64_t gen = generation_;
     const std::size_t limit = kBatchesPerWake * s_.max_batch;
-    for (std::size_t n = 0; n < limit; ++n) {
-      const int r = read_one();
+    for (std::size_t n = 0; n < limit;) {
+      const int r = read_some(gen);
       if (!running_ || gen != generation_)
-        return;     // stopped, or lost and closed, from a handler or read_one()
+        return;     // stopped, or lost and closed, from a handler or read_some()
       if (r < 0) {  // EAGAIN
         flush();
         if (running_ && gen == generation_)
           arm();
         return;
       }
+      n += static_cast<std::size_t>(r);
     }
     flush();
     if (running_ && gen == generation_)
@@ -590,20 +597,23 @@ class SocketCanReceiver::Impl final : public SocketLink {
       });
   }
 
-  // One recvmsg: 0 when a message was handled, -1 when nothing is queued (EAGAIN). A link
-  // loss closes the socket (the caller sees the generation change).
-  int read_one() {
-    canfd_frame k{};
-    iovec iov{&k, sizeof k};
-    alignas(cmsghdr) char control[CMSG_SPACE(sizeof(timespec)) + CMSG_SPACE(sizeof(std::uint32_t))];
-    msghdr msg{};
-    msg.msg_iov = &iov;
-    msg.msg_iovlen = 1;
-    msg.msg_control = control;
-    msg.msg_controllen = sizeof control;
-    ssize_t n;
+  // One recvmmsg of up to kRecvBatch messages, each handled in order: the count read, or -1
+  // when nothing is queued (EAGAIN). A link loss closes the socket, and a handler may stop
+  // the receiver: the caller sees the generation change (the rest of the batch is dropped
+  // with the socket).
+  int read_some(std::uint64_t gen) {
+    for (std::size_t i = 0; i < kRecvBatch; ++i) {
+      rx_iov_[i] = iovec{&rx_frames_[i], sizeof(canfd_frame)};
+      rx_msgs_[i] = mmsghdr{};
+      msghdr& m = rx_msgs_[i].msg_hdr;
+      m.msg_iov = &rx_iov_[i];
+      m.msg_iovlen = 1;
+      m.msg_control = rx_control_[i].bytes;
+      m.msg_controllen = kControlBytes;
+    }
+    int n;
     do {
-      n = ::recvmsg(fd(), &msg, MSG_DONTWAIT);
+      n = ::recvmmsg(fd(), rx_msgs_.data(), kRecvBatch, MSG_DONTWAIT, nullptr);
     } while (n < 0 && errno == EINTR);
     if (n < 0) {
       const int error = errno;
@@ -614,7 +624,15 @@ class SocketCanReceiver::Impl final : public SocketLink {
       lost(error, "read");
       return 0;
     }
+    for (int i = 0; i < n && running_ && gen == generation_; ++i) {
+      const auto u = static_cast<std::size_t>(i);
+      handle_message(rx_frames_[u], rx_msgs_[u].msg_hdr, rx_msgs_[u].msg_len);
+    }
+    return n;
+  }
 
+  // One message read: its drop report, then the frame it carries.
+  void handle_message(const canfd_frame& k, msghdr& msg, std::size_t size) {
     double t_s = 0.0;
     bool have_drops = false;
     std::uint32_t drops_total = 0;
@@ -639,36 +657,34 @@ class SocketCanReceiver::Impl final : public SocketLink {
       flush();
       emit(KernelDrops{delta, t_s});
       if (!running_)
-        return 0;
+        return;
     }
 
     if ((msg.msg_flags & MSG_TRUNC) != 0) {
       ++c_.unexpected;
-      return 0;
+      return;
     }
-    const auto size = static_cast<std::size_t>(n);
     if (size == CAN_MTU) {
       can_frame classic{};
       std::memcpy(&classic, &k, sizeof classic);  // the kernel wrote a struct can_frame
       if ((classic.can_id & CAN_ERR_FLAG) != 0) {
         handle_error_frame(error_from_kernel(classic, t_s));
-        return 0;
+        return;
       }
       if ((classic.can_id & CAN_RTR_FLAG) != 0 || classic.len > CAN_MAX_DLEN) {
         ++c_.unexpected;
-        return 0;
+        return;
       }
       deliver(from_kernel(classic, t_s));
     } else if (size == CANFD_MTU && s_.fd) {
       if ((k.can_id & (CAN_ERR_FLAG | CAN_RTR_FLAG)) != 0 || k.len > CANFD_MAX_DLEN) {
         ++c_.unexpected;
-        return 0;
+        return;
       }
       deliver(from_kernel(k, t_s));
     } else {
       ++c_.unexpected;
     }
-    return 0;
   }
 
   void deliver(const proto::CanFrame& f) {
@@ -713,6 +729,14 @@ class SocketCanReceiver::Impl final : public SocketLink {
   SocketCanCounters c_;
   std::vector<proto::CanFrame> batch_;
   std::uint32_t last_drop_count_ = 0;
+  // recvmmsg's buffers, kept between calls.
+  struct Control {
+    alignas(cmsghdr) char bytes[kControlBytes];
+  };
+  std::array<canfd_frame, kRecvBatch> rx_frames_{};
+  std::array<iovec, kRecvBatch> rx_iov_{};
+  std::array<mmsghdr, kRecvBatch> rx_msgs_{};
+  std::array<Control, kRecvBatch> rx_control_{};
 };
 
 namespace {
