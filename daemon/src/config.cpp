@@ -60,7 +60,7 @@ constexpr auto kTopKeys = std::to_array<std::string_view>({"daemon", "estimator"
 constexpr auto kDaemonKeys = std::to_array<std::string_view>(
     {"socket", "socket_mode", "socket_group", "store", "record_dir", "log_level", "stale_after_s",
      "max_clients", "client_queue_bytes", "client_drop_limit", "client_idle_timeout_s",
-     "watch_rate_max_hz"});
+     "watch_rate_max_hz", "can_receive_buffer_bytes"});
 constexpr auto kEstimatorKeys = std::to_array<std::string_view>({"detector",
                                                                  "cycles_per_update",
                                                                  "slerp",
@@ -464,6 +464,8 @@ class Reader {
               &c.client_drop_limit);
     opt_number(t, p, "client_idle_timeout_s", &c.client_idle_timeout_s, Bound::kNonNegative);
     opt_number(t, p, "watch_rate_max_hz", &c.watch_rate_max_hz, Bound::kPositive);
+    opt_count(t, p, "can_receive_buffer_bytes", 0, std::int64_t{1} << 30,
+              &c.can_receive_buffer_bytes);
   }
 
   // socket_mode: a string of octal digits ("0660"), or a TOML octal integer (0o660). A

@@ -102,7 +102,10 @@ struct Config {
   std::size_t client_drop_limit = 10000;    // messages dropped for a slow client: disconnected
   // A client that does not watch and has sent no request for this long is closed, s; 0: never.
   double client_idle_timeout_s = 60.0;
-  double watch_rate_max_hz = 100.0;   // highest ?WATCH rate a client may ask for, Hz
+  double watch_rate_max_hz = 100.0;  // highest ?WATCH rate a client may ask for, Hz
+  // SO_RCVBUF of each CAN socket, bytes; 0: the kernel's default (net.core.rmem_default).
+  // The kernel caps it at net.core.rmem_max (gaitd has no capability to pass it).
+  std::size_t can_receive_buffer_bytes = 0;
   est::EstimatorSettings estimator;   // rate_hz is per sensor (SensorConfig::rate_hz)
   std::vector<SensorConfig> sensors;  // at least one
 

@@ -258,6 +258,7 @@ void Daemon::build_sensors() {
         drivers::SocketCanSettings cs;
         cs.interface = first.interface;
         cs.fd = first.fd;
+        cs.receive_buffer_bytes = static_cast<int>(config_.can_receive_buffer_bytes);
         sl.interface = first.interface;
         sl.source = drivers::make_socketcan_source(
             io_, cs, specs, sample_handler(slot), state_handler(slot),

@@ -136,6 +136,7 @@ void expect_default_daemon(const Config& c) {
   EXPECT_EQ(c.client_drop_limit, d.client_drop_limit);
   EXPECT_EQ(c.client_idle_timeout_s, d.client_idle_timeout_s);
   EXPECT_EQ(c.watch_rate_max_hz, d.watch_rate_max_hz);
+  EXPECT_EQ(c.can_receive_buffer_bytes, d.can_receive_buffer_bytes);
 }
 
 void expect_feet(const Config& c) {
@@ -166,7 +167,7 @@ TEST(ConfigExample, ParsesWithTheDocumentedDefaults) {
   expect_default_daemon(c);
   expect_default_estimator(c.estimator);
   expect_feet(c);
-  EXPECT_EQ(c.sensors[0].line, 132U);  // its [[sensor]] header
+  EXPECT_EQ(c.sensors[0].line, 135U);  // its [[sensor]] header
 }
 
 // Every "#key = value" line of the example, uncommented, gives the same configuration: the
@@ -183,7 +184,7 @@ TEST_F(ConfigTest, ExampleDefaultsUncommentedAreTheDefaults) {
     }
     uncommented += line + "\n";
   }
-  EXPECT_EQ(n, 12 + 28 + 3 + 5 + 6);  // [daemon], [estimator], its two tables, left_foot
+  EXPECT_EQ(n, 13 + 28 + 3 + 5 + 6);  // [daemon], [estimator], its two tables, left_foot
   const Config c = parse(uncommented);
   expect_default_daemon(c);
   expect_default_estimator(c.estimator, 1e-5);  // deg/s written with 6 digits
@@ -267,6 +268,7 @@ client_queue_bytes = 8192
 client_drop_limit = 5
 client_idle_timeout_s = 0
 watch_rate_max_hz = 50.0
+can_receive_buffer_bytes = 1048576
 [estimator]
 detector = "gyro"
 cycles_per_update = 2
@@ -303,6 +305,7 @@ gamma = 2.0
   EXPECT_EQ(c.client_drop_limit, 5U);
   EXPECT_EQ(c.client_idle_timeout_s, 0.0);
   EXPECT_EQ(c.watch_rate_max_hz, 50.0);
+  EXPECT_EQ(c.can_receive_buffer_bytes, 1048576U);
   const est::EstimatorSettings& e = c.estimator;
   EXPECT_EQ(e.detector, est::DetectorKind::kGyro);
   EXPECT_EQ(e.cycles_per_update, 2);
@@ -326,7 +329,7 @@ gamma = 2.0
   EXPECT_NEAR(e.shoe_detector.sigma_gyro_radps, 18.0 * kPi / 180.0, 1e-15);
   EXPECT_EQ(e.shoe_detector.gamma, 2.0);
   EXPECT_EQ(c.estimator_for(c.sensors[0]).rate_hz, 200.0);
-  EXPECT_EQ(c.sensors[0].line, 38U);
+  EXPECT_EQ(c.sensors[0].line, 39U);
 }
 
 TEST_F(ConfigTest, SimKeysAndShoeGravityOfItsOwn) {
