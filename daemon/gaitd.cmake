@@ -9,7 +9,7 @@ add_library(gaitd::core ALIAS gaitd_core)
 target_include_directories(gaitd_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_compile_definitions(gaitd_core PUBLIC GAITD_RELEASE="${PROJECT_VERSION}")
 target_link_libraries(gaitd_core
-  PUBLIC gaitd::config gaitd::server gaitd::store gaitd::drivers gaitd::proto gaitd::estimator
+  PUBLIC gaitd::config gaitd::server gaitd::store gaitd::store_writer gaitd::drivers gaitd::proto gaitd::estimator
          spdlog::spdlog PkgConfig::SYSTEMD
   PRIVATE gaitd::warnings)
 

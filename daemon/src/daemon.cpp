@@ -90,6 +90,7 @@ Daemon::Daemon(boost::asio::io_context& io, DaemonOptions options, Config config
       config_(std::move(config)),
       notifier_(io),
       store_(config_.store_path),
+      writer_(std::make_unique<StoreWriter>(io, config_.store_path)),
       signals_(io, SIGINT, SIGTERM, SIGHUP),
       timer_(io) {
   ClientServerSettings ss;
@@ -475,6 +476,7 @@ void Daemon::stop(const std::string& why) {
   notifier_.stop_watchdog();
   stop_sensors();
   sources_.clear();
+  writer_->flush();  // the last strides committed and announced before SHUTDOWN
   try {
     store_.end_session(session_, unix_now());
   } catch (const StoreError& e) {
@@ -553,7 +555,8 @@ void Daemon::on_sample(Sensor& s, const est::RawSample& raw) {
     update_state(s, s.last_sample);
 }
 
-// Persist, then announce: a client never sees a stride that a crash could lose.
+// Persist, then announce: a client never sees a stride that a crash could lose. The commit
+// (an fsync) happens on the writer's thread; the stride is announced when it is done.
 void Daemon::on_stride(Sensor& s, const est::StrideResult& r) {
   client::StrideRecord rec;
   rec.device = s.cfg.name;
@@ -575,20 +578,28 @@ void Daemon::on_stride(Sensor& s, const est::StrideResult& r) {
   if (!st.valid)
     st.reason = est::stride_reason_string(r.reasons);
   st.json = text.substr(0, text.size() - 1);
-  try {
-    store_.add_stride(st);
-  } catch (const StoreError& e) {
-    // Not announced: what a client is told must be in the store.
-    if (store_errors_++ % 100 == 0)
-      spdlog::error("{}: stride {} not stored, not announced ({} so far): {}", s.cfg.name,
-                    rec.index, store_errors_, e.what());
-    return;
-  }
+  // The index is taken now: a stride the store refuses leaves a gap in the indices.
   ++s.next_index;
-  s.latest_stride = st.json;
   if (s.recorder)
     s.recorder->flush();
-  const std::string& name = s.cfg.name;
+  std::string json = st.json;
+  writer_->submit(
+      std::move(st),
+      [this, name = s.cfg.name, index = rec.index, text = std::move(text), json = std::move(json)](
+          const StoreError* e) { announce_stride(name, index, text, json, e); });
+}
+
+void Daemon::announce_stride(const std::string& name, std::uint64_t index, const std::string& text,
+                             const std::string& json, const StoreError* error) {
+  if (error != nullptr) {
+    // Not announced: what a client is told must be in the store.
+    if (store_errors_++ % 100 == 0)
+      spdlog::error("{}: stride {} not stored, not announced ({} so far): {}", name, index,
+                    store_errors_, error->what());
+    return;
+  }
+  if (Sensor* s = find_sensor(name))
+    s->latest_stride = json;
   server_->broadcast(text, Priority::kStream, [this, &name](ClientServer::ClientId id) {
     auto it = clients_.find(id);
     if (it == clients_.end())
@@ -661,6 +672,9 @@ void Daemon::on_source_done(std::size_t slot, std::exception_ptr e) {
     else
       spdlog::info("{}: {} ({} samples)", s.cfg.name, why, s.samples);
     finish_sensor(s);
+    // Its last strides committed and announced before it is reported ended (a client may
+    // then ask the store for the whole walk). Blocks for a commit, once per replay.
+    writer_->flush();
     s.ended = true;
     s.detail = why;
     update_state(s, Clock::now());

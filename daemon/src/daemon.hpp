@@ -25,6 +25,7 @@
 #include "notify.hpp"
 #include "recorder.hpp"
 #include "store.hpp"
+#include "store_writer.hpp"
 
 namespace gaitd::daemon {
 
@@ -74,6 +75,8 @@ class Daemon {
   void stop_sensors();
   void on_sample(Sensor& s, const est::RawSample& raw);
   void on_stride(Sensor& s, const est::StrideResult& r);
+  void announce_stride(const std::string& name, std::uint64_t index, const std::string& text,
+                       const std::string& json, const StoreError* error);
   void send_attitude(Sensor& s);
   void on_link(Sensor& s, drivers::LinkState state, const std::string& detail);
   void on_source_done(std::size_t slot, std::exception_ptr e);
@@ -106,7 +109,8 @@ class Daemon {
   DaemonOptions options_;
   Config config_;
   Notifier notifier_;
-  Store store_;
+  Store store_;  // reads, sessions; the strides are written by writer_
+  std::unique_ptr<StoreWriter> writer_;
   std::unique_ptr<ClientServer> server_;
   std::int64_t session_ = 0;
   double started_unix_s_ = 0.0;

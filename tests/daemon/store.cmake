@@ -3,5 +3,5 @@
 find_package(SQLite3 REQUIRED)
 gaitd_add_test(test_store
   SOURCES test_store.cpp
-  LIBS gaitd::store SQLite::SQLite3
+  LIBS gaitd::store gaitd::store_writer SQLite::SQLite3
   LABELS daemon store)

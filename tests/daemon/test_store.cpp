@@ -1,6 +1,9 @@
 // gaitd's SQLite store on real database files in a temporary directory, including a writer
 // killed with SIGKILL while it stores strides (the "persist before announce" guarantee).
 #include "store.hpp"
+#include "store_writer.hpp"
+
+#include <boost/asio/executor_work_guard.hpp>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -314,6 +317,98 @@ TEST_F(StoreTest, InvalidStrideWithNonFiniteValuesRoundTrips) {
   bad = make_stride("left", std::uint64_t{1} << 63, id, 6.0);
   EXPECT_THROW(s.add_stride(bad), StoreError);
   EXPECT_EQ(s.stride_count(), 1u);
+}
+
+// ── The writer thread ───────────────────────────────────────────────────────────────────
+
+// Strides submitted from the io_context's thread are committed by the writer's thread, and
+// each done handler runs on the io_context after its commit, in submission order; strides
+// submitted together share a transaction.
+TEST_F(StoreTest, WriterCommitsThenRunsTheHandlersInOrder) {
+  boost::asio::io_context io;
+  std::int64_t session = 0;
+  {
+    Store st(db_);
+    session = st.begin_session(1.0e9, "t", "c", "");
+  }
+  Store reader(db_);
+  std::vector<std::uint64_t> done;
+  std::vector<std::uint64_t> stored_when_done;  // strides in the store as each handler ran
+  {
+    StoreWriter w(io, db_);
+    constexpr int kStrides = 200;
+    for (int i = 0; i < kStrides; ++i) {
+      w.submit(make_stride("left_foot", static_cast<std::uint64_t>(i), session, 1.0e9 + i),
+               [&, i](const StoreError* e) {
+                 EXPECT_EQ(e, nullptr) << e->what();
+                 done.push_back(static_cast<std::uint64_t>(i));
+                 stored_when_done.push_back(reader.stride_count());
+               });
+    }
+    EXPECT_TRUE(done.empty());  // never from inside submit()
+    // The handlers are posted from the writer's thread: keep run_one() waiting for them.
+    auto guard = boost::asio::make_work_guard(io);
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(30);
+    while (done.size() < kStrides && std::chrono::steady_clock::now() < give_up)
+      io.run_one_for(std::chrono::milliseconds(100));
+    ASSERT_EQ(done.size(), static_cast<std::size_t>(kStrides));
+    EXPECT_LT(w.commits(), static_cast<std::uint64_t>(kStrides));  // batched
+    EXPECT_GE(w.commits(), 1u);
+  }
+  for (std::size_t i = 0; i < done.size(); ++i) {
+    EXPECT_EQ(done[i], i);
+    // Persisted before announced: the handler of stride i sees it (and those before) stored.
+    EXPECT_GT(stored_when_done[i], i);
+  }
+  EXPECT_EQ(indices(reader.strides("left_foot", 0, 1000)).size(), 200u);
+}
+
+// A bad stride in a batch (a duplicate index) fails alone: the others are stored, and its
+// handler gets the error.
+TEST_F(StoreTest, WriterIsolatesABadStrideInABatch) {
+  boost::asio::io_context io;
+  std::int64_t session = 0;
+  {
+    Store st(db_);
+    session = st.begin_session(1.0e9, "t", "c", "");
+    st.add_stride(make_stride("left_foot", 5, session, 1.0e9));
+  }
+  std::vector<std::string> results;
+  {
+    StoreWriter w(io, db_);
+    for (std::uint64_t i : {3u, 4u, 5u, 6u}) {
+      w.submit(make_stride("left_foot", i, session, 1.0e9 + static_cast<double>(i)),
+               [&results, i](const StoreError* e) {
+                 results.push_back(std::to_string(i) + (e ? " error" : " ok"));
+               });
+    }
+    w.flush();  // blocks until committed, then runs the handlers here
+    EXPECT_EQ(results, (std::vector<std::string>{"3 ok", "4 ok", "5 error", "6 ok"}));
+    io.poll();  // the posted delivery finds nothing left to run
+    EXPECT_EQ(results.size(), 4u);
+  }
+  Store reader(db_);
+  EXPECT_EQ(indices(reader.strides("left_foot", 0, 100)), (std::vector<std::uint64_t>{3, 4, 5, 6}));
+}
+
+// Destroyed with strides queued: they are committed (the handlers are not run).
+TEST_F(StoreTest, WriterCommitsWhatIsQueuedWhenDestroyed) {
+  std::int64_t session = 0;
+  {
+    Store st(db_);
+    session = st.begin_session(1.0e9, "t", "c", "");
+  }
+  bool ran = false;
+  {
+    boost::asio::io_context io;
+    StoreWriter w(io, db_);
+    for (std::uint64_t i = 0; i < 50; ++i)
+      w.submit(make_stride("right_foot", i, session, 1.0e9),
+               [&ran](const StoreError*) { ran = true; });
+  }
+  EXPECT_FALSE(ran);
+  Store reader(db_);
+  EXPECT_EQ(reader.stride_count(), 50u);
 }
 
 TEST_F(StoreTest, PruneKeepsEachDevicesLatest) {
