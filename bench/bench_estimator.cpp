@@ -3,6 +3,8 @@
 // seed); items are samples (or steps), so items_per_second is the per-sample rate.
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <vector>
@@ -173,6 +175,43 @@ void BM_EstimatorPerSample(benchmark::State& state, DetectorKind detector) {
 }
 BENCHMARK_CAPTURE(BM_EstimatorPerSample, shoe, DetectorKind::kShoe)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_EstimatorPerSample, gyro, DetectorKind::kGyro)->Unit(benchmark::kMillisecond);
+
+// Not a cost: the algorithmic delay a biofeedback user feels, from the true foot-flat onset
+// (the simulation's) to the sample whose arrival completes the stride, in sample time. It is
+// the detector's window (half of it, centred) plus end_still_s, or the foot-flat's own length
+// when that is shorter. Reported as counters (ms): delay_p50, delay_max; the benchmark's time
+// is that of one pass over the walk. Argument: end_still_s in ms (300 = the default).
+void BM_StrideAnnouncementDelay(benchmark::State& state) {
+  const Walk& w = walk();
+  sim::TrajectorySettings ts;
+  ts.duration_s = kWalkS;
+  const std::vector<double> onsets = sim::Trajectory(ts).foot_flat_onsets();
+  EstimatorSettings es;
+  es.end_still_s = static_cast<double>(state.range(0)) / 1000.0;
+  std::vector<double> delays;
+  for (auto _ : state) {
+    delays.clear();
+    StrideEstimator est(es);
+    for (const ImuSample& s : w.cal) {
+      const auto out = est.feed(s);
+      for (const StrideResult& r : out.strides) {
+        // The true onset nearest the detected one.
+        const auto it = std::min_element(onsets.begin(), onsets.end(), [&](double a, double b) {
+          return std::abs(a - r.t_end_s) < std::abs(b - r.t_end_s);
+        });
+        delays.push_back(s.t_s - *it);
+      }
+    }
+    benchmark::DoNotOptimize(delays.data());
+  }
+  std::sort(delays.begin(), delays.end());
+  state.counters["strides"] = static_cast<double>(delays.size());
+  if (!delays.empty()) {
+    state.counters["delay_p50_ms"] = 1000.0 * delays[delays.size() / 2];
+    state.counters["delay_max_ms"] = 1000.0 * delays.back();
+  }
+}
+BENCHMARK(BM_StrideAnnouncementDelay)->Arg(300)->Arg(100)->Arg(60)->Unit(benchmark::kMillisecond);
 
 // The live path per sample: calibration (steady temperature) and then the estimator.
 void BM_CalibrateAndEstimatePerSample(benchmark::State& state) {
