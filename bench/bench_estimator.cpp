@@ -211,7 +211,13 @@ void BM_StrideAnnouncementDelay(benchmark::State& state) {
     state.counters["delay_max_ms"] = 1000.0 * delays.back();
   }
 }
-BENCHMARK(BM_StrideAnnouncementDelay)->Arg(300)->Arg(100)->Arg(60)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_StrideAnnouncementDelay)
+    ->Arg(300)
+    ->Arg(200)
+    ->Arg(150)
+    ->Arg(100)
+    ->Arg(60)
+    ->Unit(benchmark::kMillisecond);
 
 // The live path per sample: calibration (steady temperature) and then the estimator.
 void BM_CalibrateAndEstimatePerSample(benchmark::State& state) {
