@@ -65,14 +65,16 @@ std::vector<CanFrame> native_can_frames(bool fd) {
 
 // One native CAN frame decoded (gyro + accel frames per sample, a status frame at 10 Hz;
 // fd: one FD sample frame per sample), time from the sample clock (the default).
-void BM_DecodeNativeCanFrame(benchmark::State& state, bool fd) {
-  const std::vector<CanFrame> frames = native_can_frames(fd);
-  const proto::NativeCanDecoder fresh{proto::NativeCanDecoderSettings{}};
-  std::vector<proto::NodeSample> out;
+// Decodes every frame with a copy of fresh per iteration (Out: what the decoder's feed()
+// appends to); fails the benchmark when samples were lost.
+template <class Decoder, class Out>
+void decode_frames(benchmark::State& state, const std::vector<CanFrame>& frames,
+                   const Decoder& fresh, const char* what) {
+  std::vector<Out> out;
   out.reserve(8);
   std::uint64_t samples = 0;
   for (auto _ : state) {
-    proto::NativeCanDecoder dec = fresh;
+    Decoder dec = fresh;
     samples = 0;
     for (const CanFrame& f : frames) {
       out.clear();
@@ -82,8 +84,14 @@ void BM_DecodeNativeCanFrame(benchmark::State& state, bool fd) {
     benchmark::ClobberMemory();
   }
   if (samples + 2 < unit().size())
-    state.SkipWithError("native CAN: samples lost");
+    state.SkipWithError(what);
   set_frames(state, frames, unit().size());
+}
+
+void BM_DecodeNativeCanFrame(benchmark::State& state, bool fd) {
+  decode_frames<proto::NativeCanDecoder, proto::NodeSample>(
+      state, native_can_frames(fd), proto::NativeCanDecoder{proto::NativeCanDecoderSettings{}},
+      "native CAN: samples lost");
 }
 BENCHMARK_CAPTURE(BM_DecodeNativeCanFrame, classic, false)->Unit(benchmark::kMicrosecond);
 BENCHMARK_CAPTURE(BM_DecodeNativeCanFrame, fd, true)->Unit(benchmark::kMicrosecond);
@@ -111,24 +119,9 @@ std::vector<CanFrame> mapped_frames(const std::string& mapping) {
 // One DBC-mapped frame decoded by the DBC-driven decoder (the signals extracted, scaled and
 // assembled into samples as the mapping says).
 void BM_DecodeDbcFrame(benchmark::State& state, const char* mapping) {
-  const std::vector<CanFrame> frames = mapped_frames(mapping);
-  const proto::CanSignalDecoder fresh = proto::CanSignalDecoder::load(kCanDir / mapping);
-  std::vector<est::RawSample> out;
-  out.reserve(8);
-  std::uint64_t samples = 0;
-  for (auto _ : state) {
-    proto::CanSignalDecoder dec = fresh;
-    samples = 0;
-    for (const CanFrame& f : frames) {
-      out.clear();
-      samples += dec.feed(f, out);
-      benchmark::DoNotOptimize(out.data());
-    }
-    benchmark::ClobberMemory();
-  }
-  if (samples + 2 < unit().size())
-    state.SkipWithError("DBC: samples lost");
-  set_frames(state, frames, unit().size());
+  decode_frames<proto::CanSignalDecoder, est::RawSample>(
+      state, mapped_frames(mapping), proto::CanSignalDecoder::load(kCanDir / mapping),
+      "DBC: samples lost");
 }
 BENCHMARK_CAPTURE(BM_DecodeDbcFrame, xsens_mti600, "xsens-mti600.toml")
     ->Unit(benchmark::kMicrosecond);
