@@ -609,10 +609,12 @@ void Daemon::announce_stride(const std::string& name, std::uint64_t index, const
   });
 }
 
+// Per sample while someone watches attitude: the attitude itself (its Euler angles, which
+// the estimator computes when asked) only when an ATT line is due.
 void Daemon::send_attitude(Sensor& s) {
-  const auto& live = s.estimator.live_attitude();
-  if (!live.known)
+  if (!s.estimator.live_attitude_known())
     return;
+  const double t_s = s.estimator.live_attitude_t_s();
   std::optional<std::string> text;
   for (auto& [id, c] : clients_) {
     const client::WatchState& w = c.watch;
@@ -620,12 +622,12 @@ void Daemon::send_attitude(Sensor& s) {
       continue;
     const double rate = std::min({w.rate_hz, s.cfg.rate_hz, config_.watch_rate_max_hz});
     auto it = c.last_att_t.find(s.index);
-    if (it != c.last_att_t.end() && live.t_s - it->second < 1.0 / rate - 0.25 / s.cfg.rate_hz &&
-        live.t_s >= it->second)
+    if (it != c.last_att_t.end() && t_s - it->second < 1.0 / rate - 0.25 / s.cfg.rate_hz &&
+        t_s >= it->second)
       continue;
     if (!text)
       text = client::line(client::att(att_record(s)));
-    c.last_att_t[s.index] = live.t_s;
+    c.last_att_t[s.index] = t_s;
     server_->send(id, *text, Priority::kTelemetry);
   }
 }
@@ -983,7 +985,7 @@ void Daemon::handle(ClientServer::ClientId id, const client::Request& r) {
             active += s->state == client::DeviceState::kStreaming ? 1 : 0;
             if (s->latest_stride)
               strides.push_back(client::Json::parse(*s->latest_stride, nullptr, false));
-            if (s->estimator.live_attitude().known)
+            if (s->estimator.live_attitude_known())
               atts.push_back(client::att(att_record(*s)));
           }
           reply(id, client::poll(unix_now(), active, std::move(strides), std::move(atts)));

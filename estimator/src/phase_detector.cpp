@@ -1,6 +1,8 @@
 #include "gaitd/estimator/phase_detector.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <sstream>
 
 namespace gaitd::est {
@@ -59,50 +61,70 @@ ShoeDetector::ShoeDetector(const ShoeDetectorSettings& s, double rate_hz) : s_(s
   half_ = static_cast<std::size_t>(n) / 2;  // W = 2*half+1 ≥ 3
   if (half_ < 1)
     half_ = 1;
+  inv_sa2_ = 1.0 / (s_.sigma_accel_mps2 * s_.sigma_accel_mps2);
+  inv_sg2_ = 1.0 / (s_.sigma_gyro_radps * s_.sigma_gyro_radps);
+  buf_.resize(4 * window());
+  gyro_term_.resize(buf_.size());
 }
 
-// T_k over the window buf_[lo, hi), centred on buf_[centre] (Skog et al. 2010, SHOE).
+void ShoeDetector::set_gyro_bias(const Eigen::Vector3d& b) {
+  bias_ = b;
+  for (std::size_t j = first_; j < first_ + n_; ++j)
+    gyro_term_[j] = gyro_term(buf_[j]);
+}
+
+// T_k over the window [lo, hi), centred on the window's sample `centre` (Skog et al. 2010,
+// SHOE).
 LabelledSample ShoeDetector::label(std::size_t centre) const {
+  const ImuSample* const w = buf_.data() + first_;
+  const double* const gt = gyro_term_.data() + first_;
   const std::size_t lo = centre >= half_ ? centre - half_ : 0;
-  const std::size_t hi = std::min(buf_.size(), centre + half_ + 1);
+  const std::size_t hi = std::min(n_, centre + half_ + 1);
   Eigen::Vector3d f_mean = Eigen::Vector3d::Zero();
   for (std::size_t j = lo; j < hi; ++j)
-    f_mean += buf_[j].f_b;
+    f_mean += w[j].f_b;
   const double n = static_cast<double>(hi - lo);
   f_mean /= n;
   const double fn = f_mean.norm();
   const Eigen::Vector3d g_dir = fn > 0.0 ? Eigen::Vector3d(f_mean / fn) : Eigen::Vector3d::UnitZ();
-  const double inv_sa2 = 1.0 / (s_.sigma_accel_mps2 * s_.sigma_accel_mps2);
-  const double inv_sg2 = 1.0 / (s_.sigma_gyro_radps * s_.sigma_gyro_radps);
+  const double inv_sa2 = inv_sa2_;
   double t = 0.0;
-  for (std::size_t j = lo; j < hi; ++j) {
-    t += (buf_[j].f_b - s_.gravity_mps2 * g_dir).squaredNorm() * inv_sa2 +
-         (buf_[j].omega_b - bias_).squaredNorm() * inv_sg2;
-  }
+  for (std::size_t j = lo; j < hi; ++j)
+    t += (w[j].f_b - s_.gravity_mps2 * g_dir).squaredNorm() * inv_sa2 + gt[j];
   t /= n;
   // NaN compares false: a non-finite sample in the window reads as motion.
-  return LabelledSample{buf_[centre], t < s_.gamma, t};
+  return LabelledSample{w[centre], t < s_.gamma, t};
 }
 
 std::optional<LabelledSample> ShoeDetector::push(const ImuSample& s) {
-  buf_.push_back(s);
-  if (buf_.size() > 2 * half_ + 1)
-    buf_.pop_front();
+  if (first_ + n_ == buf_.size()) {
+    std::copy(buf_.begin() + static_cast<std::ptrdiff_t>(first_),
+              buf_.begin() + static_cast<std::ptrdiff_t>(first_ + n_), buf_.begin());
+    std::copy(gyro_term_.begin() + static_cast<std::ptrdiff_t>(first_),
+              gyro_term_.begin() + static_cast<std::ptrdiff_t>(first_ + n_), gyro_term_.begin());
+    first_ = 0;
+  }
+  buf_[first_ + n_] = s;
+  gyro_term_[first_ + n_] = gyro_term(s);
+  if (++n_ > window()) {
+    ++first_;
+    --n_;
+  }
   // The sample half_ samples back has its full window once half_ newer samples exist. At the
   // start the first samples are labelled with the (shorter) window they have.
-  if (buf_.size() < half_ + 1)
+  if (n_ < half_ + 1)
     return std::nullopt;
-  const std::size_t centre = buf_.size() - 1 - half_;
-  return label(centre);
+  return label(n_ - 1 - half_);
 }
 
 std::vector<LabelledSample> ShoeDetector::flush() {
   std::vector<LabelledSample> out;
   // The last half_ samples never got a centred window: label them with what is left.
-  const std::size_t first = buf_.size() > half_ ? buf_.size() - half_ : 0;
-  for (std::size_t c = first; c < buf_.size(); ++c)
+  const std::size_t first = n_ > half_ ? n_ - half_ : 0;
+  for (std::size_t c = first; c < n_; ++c)
     out.push_back(label(c));
-  buf_.clear();
+  first_ = 0;
+  n_ = 0;
   return out;
 }
 

@@ -121,6 +121,9 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
   qu_.reserve(max_seg_n_ + 1);
   v_.reserve(max_seg_n_ + 1);
   p_.reserve(max_seg_n_ + 1);
+  rho_.reserve(max_seg_n_ + 1);
+  bounds_.reserve(static_cast<std::size_t>(s_.cycles_per_update));
+  recent_.reset(preroll_n_ + 2);  // add_to_stance holds at most preroll_n_ + 2
   attitude_ = make_attitude(Quaternion::identity());
 }
 
@@ -142,9 +145,9 @@ StrideEstimator::Output StrideEstimator::finish() {
   for (const LabelledSample& ls : rest)
     process(ls);
   if (state_ == State::kStance) {
-    for (const StanceEntry& e : recent_) {
-      if (!e.emitted)
-        emit_stance_point(e.b);
+    for (std::size_t i = 0; i < recent_.size(); ++i) {
+      if (!recent_[i].emitted)
+        emit_stance_point(recent_[i].b);
     }
     recent_.clear();
     for (const Buffered& p : pending_)
@@ -262,7 +265,10 @@ void StrideEstimator::begin_stance(const Buffered& b, bool use_accel, bool emitt
 // (if not emitted yet) only once they are older.
 void StrideEstimator::add_to_stance(const Buffered& b, bool use_accel, bool emitted) {
   stance_reasons_ |= reasons_of(b.s.flags);
-  recent_.push_back({b, use_accel, emitted});
+  StanceEntry& e = recent_.push_back();
+  e.b = b;
+  e.use_accel = use_accel;
+  e.emitted = emitted;
   if (recent_.size() <= preroll_n_ + 1)
     return;
   const StanceEntry& old = recent_.front();
@@ -296,7 +302,8 @@ Eigen::Vector3d StrideEstimator::stance_mean_f() const {
     return f_sum_ / static_cast<double>(f_count_);
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   std::size_t n = 0;
-  for (const StanceEntry& e : recent_) {
+  for (std::size_t i = 0; i < recent_.size(); ++i) {
+    const StanceEntry& e = recent_[i];
     if (e.use_accel || n == 0) {
       sum += e.b.s.f_b;
       ++n;
@@ -361,10 +368,10 @@ void StrideEstimator::start_motion() {
     append_propagated(recent_[i].b);
   heel_off_k_ = recent_.size() - first;  // the first sample the detector called moving
   recent_.clear();
-  std::vector<Buffered> pend;
-  pend.swap(pending_);
-  for (const Buffered& p : pend)
+  // append_propagated leaves pending_ alone; it keeps its capacity for the next heel-off.
+  for (const Buffered& p : pending_)
     append_propagated(p);
+  pending_.clear();
 }
 
 // The foot-flat that ends at this heel-off estimates the gyro bias: its true rate is zero.
@@ -447,10 +454,15 @@ void StrideEstimator::append_propagated(const Buffered& b) {
   const Eigen::Vector3d w =
       (s_.midpoint_rate ? Eigen::Vector3d(0.5 * (prev.s.omega_b + b.s.omega_b)) : prev.s.omega_b) -
       b_int_;
-  Buffered nb = b;
-  nb.q = normalized(propagate(prev.q, w, dt));
-  live_ = {make_attitude(nb.q), nb.s.t_s, true, true};
-  seg_.push_back(nb);
+  const Quaternion q = normalized(propagate(prev.q, w, dt));  // before push_back moves prev
+  seg_.push_back(b);
+  seg_.back().q = q;
+  live_.att.q = q;  // its Euler angles when read
+  live_euler_stale_ = true;
+  live_from_att_ = false;
+  live_.t_s = b.s.t_s;
+  live_.moving = true;
+  live_.known = true;
   seg_reasons_ |= reasons_of(b.s.flags);
 }
 
@@ -564,13 +576,16 @@ void StrideEstimator::end_interval(std::size_t onset) {
   const double weight = var_m > 0.0 ? sigma_d * sigma_d / (sigma_d * sigma_d + var_m) : 1.0;
   if (weight < 1.0)
     qe = normalized(slerp_from_identity(qe, weight));
+  const SlerpPath slerp_path(Quaternion::identity(), qe);  // eq. (8), from [1, 0, 0, 0]
 
   // Eqs. (8, 9): q^u_k = q^i_k ⊗ q_k, q^i_k = SLERP from [1,0,0,0] to q^e at ρ_k. The paper's
   // ρ_k = k/M assumes a uniform rate; ρ_k = (t_k - t_0)/(t_M - t_0) is the same then and
   // stays right when samples are unevenly spaced.
   qu_.resize(m + 1);
+  rho_.resize(m + 1);
   for (std::size_t k = 0; k <= m; ++k) {
-    qu_[k] = s_.slerp ? normalized(slerp_from_identity(qe, rho_of(k)) * seg_[k].q) : seg_[k].q;
+    rho_[k] = rho_of(k);
+    qu_[k] = s_.slerp ? normalized(slerp_path.at(rho_[k]) * seg_[k].q) : seg_[k].q;
   }
 
   // Eq. (5): gravity-compensated acceleration in R; eq. (6) by the trapezoidal rule, with
@@ -588,17 +603,15 @@ void StrideEstimator::end_interval(std::size_t onset) {
   const Eigen::Vector3d v_end = v_[m];
   p_[0].setZero();
   for (std::size_t k = 1; k <= m; ++k) {
-    v_[k] -= rho_of(k) * v_end;
+    v_[k] -= rho_[k] * v_end;
     p_[k] = p_[k - 1] + 0.5 * (seg_[k].s.t_s - seg_[k - 1].s.t_s) * (v_[k - 1] + v_[k]);
   }
 
   // Strides: one per gait cycle in the interval, from a foot-flat onset to the next. The
   // times are the detected onsets; positions and attitudes are taken where the foot is at
   // rest (the end of the interval for the last stride).
-  struct Bounds {
-    std::size_t start, heel_off, end_time, end_state;
-  };
-  std::vector<Bounds> bounds;
+  std::vector<Bounds>& bounds = bounds_;
+  bounds.clear();
   std::size_t start = 0, heel_off = heel_off_k_;
   for (std::size_t i = 0; i < inner_ff_.size(); ++i) {
     bounds.push_back({start, heel_off, inner_ff_[i], inner_ff_[i]});
@@ -622,8 +635,8 @@ void StrideEstimator::end_interval(std::size_t onset) {
     // stance foot counts too.
     const double yaw_start = i == 0 && s_.stance_alignment == StanceAlignment::kTracked
                                  ? stance_onset_yaw_
-                                 : to_euler(qu_[bd.start])[2];
-    r.heading_change_rad = wrap_angle(to_euler(qu_[bd.end_state])[2] - yaw_start);
+                                 : yaw_of(qu_[bd.start]);
+    r.heading_change_rad = wrap_angle(yaw_of(qu_[bd.end_state]) - yaw_start);
     double zmax = 0.0;
     for (std::size_t k = bd.start; k <= bd.end_state; ++k) {
       zmax = std::max(zmax, p_[k].z() - p_[bd.start].z());
@@ -657,7 +670,11 @@ void StrideEstimator::end_interval(std::size_t onset) {
       out_traj_.push_back(tp);
     }
   }
-  attitude_ = make_attitude(qu_[m]);
+  if (live_from_att_)
+    refresh_attitudes();  // live_ keeps the foot-flat attitude it had
+  attitude_.q = qu_[m];   // its Euler angles when read
+  att_q_pending_ = false;
+  att_euler_stale_ = true;
 
   // The new foot-flat began at the onset; its heading comes from the corrected end attitude.
   // Until the next heel-off its samples belong to this interval (they are at its end
@@ -679,7 +696,7 @@ void StrideEstimator::end_interval(std::size_t onset) {
 
 // The tilt of f with the heading of heading_src_.
 Quaternion StrideEstimator::tilt_with_heading(const Eigen::Vector3d& f) const {
-  return tilt_with_yaw(f, to_euler(heading_src_)[2]);
+  return tilt_with_yaw(f, yaw_of(heading_src_));
 }
 
 // Roll and pitch from the specific force at rest, f_b = A(q) [0, 0, g] (eqs. 4, 5):
@@ -695,9 +712,42 @@ Quaternion StrideEstimator::tilt_with_yaw(const Eigen::Vector3d& f, double yaw) 
 // of the gravity direction tracked in the current sensor frame, the heading of the attitude
 // the gyro carried through the foot-flat.
 Quaternion StrideEstimator::stance_attitude() const {
+  return stance_attitude_of(stance_attitude_inputs());
+}
+
+StrideEstimator::StanceAttitudeInputs StrideEstimator::stance_attitude_inputs() const {
+  const bool zero = zero_heading_ || s_.zero_heading;
   if (s_.stance_alignment == StanceAlignment::kMean || g_b_.squaredNorm() == 0.0)
-    return tilt_with_heading(stance_mean_f());
-  return tilt_with_yaw(g_b_, to_euler(track_q_)[2]);
+    return {stance_mean_f(), heading_src_, zero};
+  return {g_b_, track_q_, zero};
+}
+
+// tilt_with_yaw(in.f, yaw of in.heading), the same arithmetic; the yaw only where it is used.
+Quaternion StrideEstimator::stance_attitude_of(const StanceAttitudeInputs& in) {
+  const Eigen::Vector3d& f = in.f;
+  const double roll = std::atan2(f.y(), f.z());
+  const double pitch = std::atan2(-f.x(), std::hypot(f.y(), f.z()));
+  return from_euler(roll, pitch, in.zero ? 0.0 : yaw_of(in.heading));
+}
+
+void StrideEstimator::refresh_attitudes() const {
+  if (att_q_pending_) {
+    attitude_.q = stance_attitude_of(att_in_);
+    att_q_pending_ = false;
+    att_euler_stale_ = true;
+  }
+  if (att_euler_stale_) {
+    attitude_.euler_rad = to_euler(attitude_.q);
+    att_euler_stale_ = false;
+  }
+  if (live_from_att_) {
+    live_.att = attitude_;
+    live_from_att_ = false;
+    live_euler_stale_ = false;
+  } else if (live_euler_stale_) {
+    live_.att.euler_rad = to_euler(live_.att.q);
+    live_euler_stale_ = false;
+  }
 }
 
 void StrideEstimator::start_tracking(const Quaternion& q, double known_t) {
@@ -705,7 +755,7 @@ void StrideEstimator::start_tracking(const Quaternion& q, double known_t) {
   track_q_t_ = known_t;
   g_b_.setZero();
   track_have_ = false;
-  stance_onset_yaw_ = to_euler(q)[2];
+  stance_onset_yaw_ = yaw_of(q);
 }
 
 // One foot-flat sample, in order (kTracked). The step from the previous sample rotates the
@@ -719,11 +769,17 @@ void StrideEstimator::track_stance(const ImuSample& s, bool use_accel) {
   if (track_have_) {
     const double dt = std::max(0.0, s.t_s - track_t_);
     const Eigen::Vector3d w = 0.5 * (track_w_ + s.omega_b) - b_hat_;
-    const Quaternion step = propagate(Quaternion::identity(), w, dt);
-    g_b_ = std::exp(-dt / s_.stance_gravity_tau_s) * rotate_to_body(step, g_b_);
+    const Quaternion step_dt = exp_rotation(w * dt);
+    const Quaternion step = Quaternion::identity() * step_dt;  // propagate(identity, w, dt)
+    if (dt != forget_dt_) {  // the same step as the last one (a steady rate) costs no exp
+      forget_dt_ = dt;
+      forget_ = std::exp(-dt / s_.stance_gravity_tau_s);
+    }
+    g_b_ = forget_ * rotate_to_body(step, g_b_);
     if (s.t_s > track_q_t_) {
       const double dq = s.t_s - std::max(track_t_, track_q_t_);
-      track_q_ = normalized(propagate(track_q_, w, dq));
+      // dq is dt once the samples are past the end of the last interval: the same step.
+      track_q_ = normalized(dq == dt && dt > 0.0 ? track_q_ * step_dt : propagate(track_q_, w, dq));
     }
   }
   if (use_accel)
@@ -733,12 +789,21 @@ void StrideEstimator::track_stance(const ImuSample& s, bool use_accel) {
   track_have_ = true;
 }
 
+// The foot-flat attitude of b becomes attitude_ and live_; it is computed here only for the
+// trajectory, otherwise when read (refresh_attitudes).
 void StrideEstimator::emit_stance_point(const Buffered& b) {
-  const Quaternion q = stance_attitude();
-  attitude_ = make_attitude(q);
-  live_ = {attitude_, b.s.t_s, false, true};
+  att_in_ = stance_attitude_inputs();
+  att_q_pending_ = true;
+  att_euler_stale_ = true;
+  live_from_att_ = true;
+  live_.t_s = b.s.t_s;
+  live_.moving = false;
+  live_.known = true;
   if (!s_.emit_trajectory)
     return;
+  const Quaternion q = stance_attitude_of(att_in_);
+  attitude_.q = q;
+  att_q_pending_ = false;
   TrajectoryPoint tp;
   tp.sample_index = b.index;
   tp.t_s = b.s.t_s;

@@ -23,7 +23,6 @@
 
 #include <Eigen/Core>
 #include <cstddef>
-#include <deque>
 #include <optional>
 #include <string>
 #include <vector>
@@ -77,15 +76,26 @@ class ShoeDetector {
   std::size_t window() const { return 2 * half_ + 1; }
   std::optional<LabelledSample> push(const ImuSample& s);
   std::vector<LabelledSample> flush();
-  void set_gyro_bias(const Eigen::Vector3d& b) { bias_ = b; }
+  void set_gyro_bias(const Eigen::Vector3d& b);
 
  private:
   LabelledSample label(std::size_t centre) const;
+  double gyro_term(const ImuSample& s) const {
+    return (s.omega_b - bias_).squaredNorm() * inv_sg2_;
+  }
 
   ShoeDetectorSettings s_;
   Eigen::Vector3d bias_{0, 0, 0};  // rad/s
   std::size_t half_ = 1;
-  std::deque<ImuSample> buf_;  // at most 2*half_+1 samples
+  double inv_sa2_ = 1.0;  // 1/σ_a², s⁴/m²
+  double inv_sg2_ = 1.0;  // 1/σ_ω², s²/rad²
+  // The window, at most 2*half_+1 samples, is buf_[first_, first_ + n_): contiguous, so
+  // the sums over it index an array (a deque's indexing cost more than the sums). A new
+  // sample goes after the last; when the storage is used up, the window is moved to its
+  // front, once every few window lengths.
+  std::vector<ImuSample> buf_;
+  std::vector<double> gyro_term_;  // |ω_j - b|²/σ_ω² of buf_[j], with the current bias b
+  std::size_t first_ = 0, n_ = 0;
 };
 
 }  // namespace gaitd::est

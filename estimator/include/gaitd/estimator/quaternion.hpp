@@ -134,24 +134,47 @@ inline double angle_between(const Quaternion& a, const Quaternion& b) {
 // along the short arc (b is negated when a·b < 0, since b and -b are one rotation).
 // Precondition: |a| = |b| = 1. The weights sin((1-ρ)Ω)/sin Ω and sin(ρΩ)/sin Ω are written
 // with sinc so that they stay exact as Ω → 0 (they tend to 1-ρ and ρ).
-inline Quaternion slerp(const Quaternion& a, Quaternion b, double rho) {
-  double c = a.q0 * b.q0 + a.e.dot(b.e);
-  if (c < 0.0) {
-    b = -b;
-    c = -c;
+// SlerpPath computes the parts that do not depend on ρ once, for many ρ along the same arc;
+// at(ρ) is bit for bit slerp(a, b, ρ).
+class SlerpPath {
+ public:
+  SlerpPath(const Quaternion& a, Quaternion b) : a_(a) {
+    double c = a.q0 * b.q0 + a.e.dot(b.e);
+    if (c < 0.0) {
+      b = -b;
+      c = -c;
+    }
+    b_ = b;
+    // Ω = arccos(c), computed from both the cosine and the sine of the angle for precision.
+    const double s = std::sqrt(std::max(0.0, 1.0 - c * c));
+    omega_ = std::atan2(s, c);
+    sinc_omega_ = sinc(omega_);
   }
-  // Ω = arccos(c), computed from both the cosine and the sine of the angle for precision.
-  const double s = std::sqrt(std::max(0.0, 1.0 - c * c));
-  const double omega = std::atan2(s, c);
-  const double sinc_omega = sinc(omega);
-  const double wa = (1.0 - rho) * sinc((1.0 - rho) * omega) / sinc_omega;
-  const double wb = rho * sinc(rho * omega) / sinc_omega;
-  return normalized(Quaternion{wa * a.q0 + wb * b.q0, wa * a.e + wb * b.e});
+  Quaternion at(double rho) const {
+    const double wa = (1.0 - rho) * sinc((1.0 - rho) * omega_) / sinc_omega_;
+    const double wb = rho * sinc(rho * omega_) / sinc_omega_;
+    return normalized(Quaternion{wa * a_.q0 + wb * b_.q0, wa * a_.e + wb * b_.e});
+  }
+
+ private:
+  Quaternion a_, b_;  // b_ on the short arc from a_
+  double omega_ = 0.0, sinc_omega_ = 1.0;
+};
+
+inline Quaternion slerp(const Quaternion& a, Quaternion b, double rho) {
+  return SlerpPath(a, b).at(rho);
 }
 
 // Eq. (8) as the paper uses it: from q^i_0 = [1, 0, 0, 0] towards the error quaternion q^e.
 inline Quaternion slerp_from_identity(const Quaternion& qe, double rho) {
   return slerp(Quaternion::identity(), qe, rho);
+}
+
+// The yaw ψ of to_euler(q) alone, by the same arithmetic (one atan2 instead of three
+// transcendental calls, where only the heading is needed). Precondition: |q| = 1.
+inline double yaw_of(const Quaternion& q) {
+  const double w = q.q0, x = q.e.x(), y = q.e.y(), z = q.e.z();
+  return std::atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z));
 }
 
 // Z-Y-X Euler angles [roll φ, pitch θ, yaw ψ] (rad) of q (x_r = Rz(ψ)Ry(θ)Rx(φ) x_b).
@@ -160,8 +183,7 @@ inline Eigen::Vector3d to_euler(const Quaternion& q) {
   const double w = q.q0, x = q.e.x(), y = q.e.y(), z = q.e.z();
   const double roll = std::atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y));
   const double pitch = std::asin(std::clamp(2.0 * (w * y - z * x), -1.0, 1.0));
-  const double yaw = std::atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z));
-  return {roll, pitch, yaw};
+  return {roll, pitch, yaw_of(q)};
 }
 
 // The inverse of to_euler: q = qz(ψ) ⊗ qy(θ) ⊗ qx(φ).

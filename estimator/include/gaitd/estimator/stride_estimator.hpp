@@ -19,7 +19,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
-#include <deque>
+#include <limits>
 #include <span>
 #include <string>
 #include <variant>
@@ -175,7 +175,12 @@ class StrideEstimator {
   const EstimatorSettings& settings() const { return s_; }
 
   // The attitude of the most recent finalised sample (corrected where known).
-  const Attitude& attitude() const { return attitude_; }
+  // The accessors below compute the attitude (and its Euler angles) when read, not per
+  // sample: they update a cache, so they must not be called from two threads at once.
+  const Attitude& attitude() const {
+    refresh_attitudes();
+    return attitude_;
+  }
 
   // The newest attitude the estimator has, for live display: during a motion the propagated
   // q_k of eq. (3) before its SLERP correction (the correction needs the end foot-flat), in
@@ -186,7 +191,13 @@ class StrideEstimator {
     bool moving = false;  // inside an integration interval
     bool known = false;   // false until the first alignment
   };
-  const LiveAttitude& live_attitude() const { return live_; }
+  const LiveAttitude& live_attitude() const {
+    refresh_attitudes();
+    return live_;
+  }
+  // live_attitude().known and .t_s, without computing the attitude.
+  bool live_attitude_known() const { return live_.known; }
+  double live_attitude_t_s() const { return live_.t_s; }
   bool aligned() const { return state_ != State::kWaitStill; }
 
   // The gyro bias subtracted from the rate (stance_bias), in B, rad/s; zero until a
@@ -223,6 +234,15 @@ class StrideEstimator {
   Eigen::Vector3d stance_mean_f() const;
   void emit_stance_point(const Buffered& b);
   Quaternion stance_attitude() const;
+  // Where stance_attitude() takes its tilt and heading from (see stance_attitude).
+  struct StanceAttitudeInputs {
+    Eigen::Vector3d f{0, 0, 1};  // specific force whose tilt is taken, in B
+    Quaternion heading;          // the attitude whose heading is kept
+    bool zero = false;           // heading zero instead
+  };
+  StanceAttitudeInputs stance_attitude_inputs() const;
+  static Quaternion stance_attitude_of(const StanceAttitudeInputs& in);
+  void refresh_attitudes() const;
   Quaternion tilt_with_heading(const Eigen::Vector3d& f_mean_b) const;
   Quaternion tilt_with_yaw(const Eigen::Vector3d& f_b, double yaw) const;
   void start_tracking(const Quaternion& q, double known_t);
@@ -279,7 +299,46 @@ class StrideEstimator {
     bool use_accel = true;  // enters the accelerometer mean
     bool emitted = false;   // already in the trajectory output
   };
-  std::deque<StanceEntry> recent_;  // the newest preroll_n_ + 1 foot-flat samples
+  // A first-in first-out ring of fixed capacity (no allocation once sized).
+  template <class T>
+  class Ring {
+   public:
+    void reset(std::size_t capacity) {
+      v_.assign(capacity, T{});
+      head_ = n_ = 0;
+    }
+    std::size_t size() const { return n_; }
+    bool empty() const { return n_ == 0; }
+    void clear() { head_ = n_ = 0; }
+    T& operator[](std::size_t i) { return v_[slot(i)]; }
+    const T& operator[](std::size_t i) const { return v_[slot(i)]; }
+    T& front() { return v_[head_]; }
+    T& push_back() {  // the new last element (its old contents are overwritten by the caller)
+      if (n_ == v_.size())
+        grow();
+      return v_[slot(n_++)];
+    }
+    void pop_front() {
+      head_ = head_ + 1 == v_.size() ? 0 : head_ + 1;
+      --n_;
+    }
+
+   private:
+    std::size_t slot(std::size_t i) const {
+      const std::size_t p = head_ + i;
+      return p >= v_.size() ? p - v_.size() : p;
+    }
+    void grow() {
+      std::vector<T> w(2 * v_.size() + 1);
+      for (std::size_t i = 0; i < n_; ++i)
+        w[i] = std::move((*this)[i]);
+      v_.swap(w);
+      head_ = 0;
+    }
+    std::vector<T> v_;
+    std::size_t head_ = 0, n_ = 0;
+  };
+  Ring<StanceEntry> recent_;  // the newest preroll_n_ + 1 foot-flat samples
   double stance_onset_t_ = 0.0;
   std::uint32_t stance_reasons_ = 0;
   Quaternion heading_src_;    // the attitude whose heading the next alignment keeps
@@ -293,6 +352,8 @@ class StrideEstimator {
   Eigen::Vector3d track_w_{0, 0, 0};  // rate of the last tracked sample, rad/s
   double track_t_ = 0.0;              // its time, s
   bool track_have_ = false;
+  double forget_dt_ = std::numeric_limits<double>::quiet_NaN();  // step of forget_, s
+  double forget_ = 1.0;            // exp(-forget_dt_ / stance_gravity_tau_s)
   double stance_onset_yaw_ = 0.0;  // heading at the foot-flat's onset, rad
 
   // Integration interval: k = 0 .. current, bounded by max_seg_n_.
@@ -308,14 +369,26 @@ class StrideEstimator {
   // Work arrays for end_interval (kept to avoid allocations per stride).
   std::vector<Quaternion> qu_;
   std::vector<Eigen::Vector3d> v_, p_;
+  std::vector<double> rho_;
+  struct Bounds {
+    std::size_t start, heel_off, end_time, end_state;
+  };
+  std::vector<Bounds> bounds_;
 
   Eigen::Vector3d p_origin_r_{0, 0, 0};        // position at the start of the interval, in R
   std::uint64_t stance_seg_origin_index_ = 0;  // interval the current foot-flat belongs to
   Eigen::Vector3d stance_p_seg_{0, 0, 0};      // its end position relative to that interval
   std::uint64_t stride_index_ = 0;
 
-  Attitude attitude_;
-  LiveAttitude live_;
+  // attitude_ and live_ are completed when read (refresh_attitudes): a foot-flat sample
+  // leaves the inputs of its attitude (att_in_), a motion sample its quaternion.
+  mutable Attitude attitude_;
+  mutable LiveAttitude live_;
+  mutable bool att_q_pending_ = false;     // attitude_.q is still to be computed from att_in_
+  mutable bool att_euler_stale_ = false;   // attitude_.euler_rad is not that of attitude_.q
+  mutable bool live_from_att_ = false;     // live_.att is attitude_ (a foot-flat sample)
+  mutable bool live_euler_stale_ = false;  // live_.att.euler_rad is not that of live_.att.q
+  StanceAttitudeInputs att_in_;
   std::vector<StrideResult> out_strides_;
   std::vector<TrajectoryPoint> out_traj_;
 };
