@@ -61,6 +61,37 @@ inline std::size_t count(const std::string& text, const std::string& what) {
   return n;
 }
 
+// The test's end of sd_notify: a Unix datagram socket bound at path (give it to gaitd as
+// NOTIFY_SOCKET), and its messages one at a time.
+class NotifySocket {
+ public:
+  explicit NotifySocket(const std::string& path) {
+    fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
+    sockaddr_un a{};
+    a.sun_family = AF_UNIX;
+    std::strncpy(a.sun_path, path.c_str(), sizeof(a.sun_path) - 1);
+    if (fd_ < 0 || ::bind(fd_, reinterpret_cast<sockaddr*>(&a), sizeof(a)) != 0)
+      throw std::runtime_error("cannot bind the notify socket " + path);
+  }
+  ~NotifySocket() { ::close(fd_); }
+  NotifySocket(const NotifySocket&) = delete;
+  NotifySocket& operator=(const NotifySocket&) = delete;
+
+  // The next message, or nothing within timeout.
+  std::optional<std::string> recv(std::chrono::milliseconds timeout) {
+    pollfd p{fd_, POLLIN, 0};
+    if (::poll(&p, 1, static_cast<int>(timeout.count())) <= 0)
+      return std::nullopt;
+    char buf[4096];
+    const ssize_t n = ::recv(fd_, buf, sizeof(buf), 0);
+    return n > 0 ? std::optional<std::string>(std::string(buf, static_cast<std::size_t>(n)))
+                 : std::nullopt;
+  }
+
+ private:
+  int fd_ = -1;
+};
+
 // One connection to gaitd.
 class Client {
  public:

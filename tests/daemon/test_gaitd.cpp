@@ -268,26 +268,13 @@ TEST(Gaitd, StalledClientDoesNotDelayAHealthyOne) {
 TEST(Gaitd, TellsSystemdReadyWatchdogAndStopping) {
   TempDir dir;
   const std::string path = dir / "notify.sock";
-  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  sockaddr_un a{};
-  a.sun_family = AF_UNIX;
-  std::strncpy(a.sun_path, path.c_str(), sizeof(a.sun_path) - 1);
-  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
+  NotifySocket notify(path);
   setenv("NOTIFY_SOCKET", path.c_str(), 1);
   setenv("WATCHDOG_USEC", "200000", 1);
   GaitdChild g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
   unsetenv("NOTIFY_SOCKET");
   unsetenv("WATCHDOG_USEC");
-  auto recv_msg = [fd](std::chrono::milliseconds t) -> std::optional<std::string> {
-    pollfd p{fd, POLLIN, 0};
-    if (::poll(&p, 1, static_cast<int>(t.count())) <= 0)
-      return std::nullopt;
-    char buf[4096];
-    const ssize_t n = ::recv(fd, buf, sizeof(buf), 0);
-    return n > 0 ? std::optional<std::string>(std::string(buf, static_cast<std::size_t>(n)))
-                 : std::nullopt;
-  };
-  std::optional<std::string> m = recv_msg(10s);
+  std::optional<std::string> m = notify.recv(10s);
   ASSERT_TRUE(m);
   EXPECT_EQ(m->rfind("READY=1", 0), 0u) << *m;
   EXPECT_NE(m->find("STATUS="), std::string::npos);
@@ -296,7 +283,7 @@ TEST(Gaitd, TellsSystemdReadyWatchdogAndStopping) {
   int pings = 0;
   const auto t0 = Clock::now();
   while (Clock::now() - t0 < 1s) {
-    auto p = recv_msg(500ms);
+    auto p = notify.recv(500ms);
     ASSERT_TRUE(p) << "no WATCHDOG=1 within 500 ms";
     pings += *p == "WATCHDOG=1" ? 1 : 0;
   }
@@ -305,7 +292,7 @@ TEST(Gaitd, TellsSystemdReadyWatchdogAndStopping) {
   EXPECT_LE(pings, 12);
   g.child().signal(SIGTERM);
   bool stopping = false;
-  while (auto p = recv_msg(5s)) {
+  while (auto p = notify.recv(5s)) {
     if (p->rfind("STOPPING=1", 0) == 0) {
       stopping = true;
       break;
@@ -313,7 +300,6 @@ TEST(Gaitd, TellsSystemdReadyWatchdogAndStopping) {
   }
   EXPECT_TRUE(stopping);
   EXPECT_EQ(g.child().wait(), 0);
-  ::close(fd);
 }
 
 TEST(Gaitd, ReloadsItsConfigurationOnSighup) {

@@ -235,11 +235,7 @@ TEST(Reliability, KillNineLosesNoAnnouncedStride) {
 TEST(Reliability, StalledIoContextStopsTheWatchdogPings) {
   TempDir dir;
   const std::string path = dir / "notify.sock";
-  const int fd = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  sockaddr_un a{};
-  a.sun_family = AF_UNIX;
-  std::strncpy(a.sun_path, path.c_str(), sizeof(a.sun_path) - 1);
-  ASSERT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
+  NotifySocket notify(path);
   setenv("NOTIFY_SOCKET", path.c_str(), 1);
   setenv("WATCHDOG_USEC", "200000", 1);
   setenv("GAITD_TEST_STALL_MS", "1500", 1);
@@ -247,15 +243,6 @@ TEST(Reliability, StalledIoContextStopsTheWatchdogPings) {
   unsetenv("NOTIFY_SOCKET");
   unsetenv("WATCHDOG_USEC");
   unsetenv("GAITD_TEST_STALL_MS");
-  auto recv_msg = [fd](std::chrono::milliseconds t) -> std::optional<std::string> {
-    pollfd p{fd, POLLIN, 0};
-    if (::poll(&p, 1, static_cast<int>(t.count())) <= 0)
-      return std::nullopt;
-    char buf[4096];
-    const ssize_t n = ::recv(fd, buf, sizeof(buf), 0);
-    return n > 0 ? std::optional<std::string>(std::string(buf, static_cast<std::size_t>(n)))
-                 : std::nullopt;
-  };
   // Pings (WATCHDOG=1) until the deadline; the time of each.
   auto pings_until = [&](Clock::time_point end) {
     std::vector<Clock::time_point> t;
@@ -263,13 +250,13 @@ TEST(Reliability, StalledIoContextStopsTheWatchdogPings) {
       const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now());
       if (left.count() <= 0)
         break;
-      auto m = recv_msg(left);
+      auto m = notify.recv(left);
       if (m && *m == "WATCHDOG=1")
         t.push_back(Clock::now());
     }
     return t;
   };
-  auto m = recv_msg(10s);
+  auto m = notify.recv(10s);
   ASSERT_TRUE(m);
   ASSERT_EQ(m->rfind("READY=1", 0), 0u) << *m;
   ASSERT_TRUE(g.log_has("test fault hook armed")) << g.log();
@@ -291,7 +278,6 @@ TEST(Reliability, StalledIoContextStopsTheWatchdogPings) {
   EXPECT_TRUE(c.next("VERSION", 2s));
   g.child().signal(SIGTERM);
   EXPECT_EQ(g.child().wait(), 0) << g.log();
-  ::close(fd);
 }
 
 // --- abusive clients ------------------------------------------------------------------------
