@@ -48,7 +48,7 @@ class StoreWriter {
   // Blocks until everything submitted so far is committed or has failed, then runs the done
   // handlers still pending, here and in order (for a clean stop: announce, then SHUTDOWN).
   void flush();
-  // Transactions committed so far (a batch of strides counts once), for the figures.
+  // Batches handled so far (a batch is one transaction, or one per stride when it failed).
   std::uint64_t commits() const;
 
  private:
