@@ -41,6 +41,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/store.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/server.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/gaitctl.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/gaitd.cmake OPTIONAL)
+include(${CMAKE_CURRENT_SOURCE_DIR}/calibrate.cmake OPTIONAL)
 
 # Test builds only (BUILD_TESTING on; the release preset has it off): gaitd's fault hooks for
 # tests/daemon/test_reliability.cpp, armed only through GAITD_TEST_STALL_MS (daemon.cpp).

@@ -7,3 +7,4 @@ gaitd_add_test(test_estimator
     test_simulation.cpp
   LIBS gaitd::estimator
   LABELS estimator)
+include(${CMAKE_CURRENT_SOURCE_DIR}/calibration_fit.cmake OPTIONAL)
