@@ -46,14 +46,19 @@ std::string ShoeDetectorSettings::validate() const {
 
 GyroPhaseDetector::GyroPhaseDetector(const GyroDetectorSettings& s) : s_(s) {}
 
-std::optional<LabelledSample> GyroPhaseDetector::push(const ImuSample& s) {
+LabelView GyroPhaseDetector::push_view(const ImuSample& s) {
   const double w = std::abs(s.omega_b[s_.axis] - bias_[s_.axis]);
   if (w < s_.still_threshold_radps) {
     still_ = true;
   } else if (w > s_.motion_threshold_radps || !std::isfinite(w)) {
     still_ = false;
   }  // in between: hysteresis keeps the previous label
-  return LabelledSample{s, still_, w};
+  return {&s, still_, w};
+}
+
+std::optional<LabelledSample> GyroPhaseDetector::push(const ImuSample& s) {
+  const LabelView v = push_view(s);
+  return LabelledSample{*v.sample, v.still, v.statistic};
 }
 
 ShoeDetector::ShoeDetector(const ShoeDetectorSettings& s, double rate_hz) : s_(s) {
@@ -63,6 +68,7 @@ ShoeDetector::ShoeDetector(const ShoeDetectorSettings& s, double rate_hz) : s_(s
     half_ = 1;
   inv_sa2_ = 1.0 / (s_.sigma_accel_mps2 * s_.sigma_accel_mps2);
   inv_sg2_ = 1.0 / (s_.sigma_gyro_radps * s_.sigma_gyro_radps);
+  inv_w_ = 1.0 / static_cast<double>(window());
   buf_.resize(4 * window());
   gyro_term_.resize(buf_.size());
 }
@@ -71,6 +77,18 @@ void ShoeDetector::set_gyro_bias(const Eigen::Vector3d& b) {
   bias_ = b;
   for (std::size_t j = first_; j < first_ + n_; ++j)
     gyro_term_[j] = gyro_term(buf_[j]);
+  recompute_sums();
+}
+
+void ShoeDetector::recompute_sums() {
+  sum_f_.setZero();
+  sum_f2_ = 0.0;
+  sum_gt_ = 0.0;
+  for (std::size_t j = first_; j < first_ + n_; ++j) {
+    sum_f_ += buf_[j].f_b;
+    sum_f2_ += buf_[j].f_b.squaredNorm();
+    sum_gt_ += gyro_term_[j];
+  }
 }
 
 // T_k over the window [lo, hi), centred on the window's sample `centre` (Skog et al. 2010,
@@ -96,25 +114,62 @@ LabelledSample ShoeDetector::label(std::size_t centre) const {
   return LabelledSample{w[centre], t < s_.gamma, t};
 }
 
+// T_k of the window's centre sample when the window is all of buf_[first_, first_ + n_),
+// from the running sums: with f̄ = Σ f_j / n and ĝ = f̄/|f̄|,
+//   Σ |f_j - g ĝ|² = (Σ |f_j|² - n |f̄|²) + n (|f̄| - g)²,
+// the spread about the mean plus the mean's distance from g (no cancellation in the second).
+LabelView ShoeDetector::label_whole_window() const {
+  const double n = static_cast<double>(n_);
+  const double inv_n = n_ == window() ? inv_w_ : 1.0 / n;
+  const Eigen::Vector3d f_mean = sum_f_ * inv_n;
+  const double fn = f_mean.norm();
+  // |f̄| = 0: ĝ is the z axis, as in label(): Σ|f_j - g ẑ|² = Σ|f_j|² - 2 g Σf_z + n g².
+  const double g = s_.gravity_mps2;
+  const double spread = fn > 0.0 ? std::max(0.0, sum_f2_ - n * fn * fn) + n * (fn - g) * (fn - g)
+                                 : sum_f2_ - 2.0 * g * sum_f_.z() + n * g * g;
+  const double t = (spread * inv_sa2_ + sum_gt_) * inv_n;
+  return {&buf_[first_ + n_ - 1 - half_], t < s_.gamma, t};
+}
+
 std::optional<LabelledSample> ShoeDetector::push(const ImuSample& s) {
+  const LabelView v = push_view(s);
+  if (v.sample == nullptr)
+    return std::nullopt;
+  return LabelledSample{*v.sample, v.still, v.statistic};
+}
+
+LabelView ShoeDetector::push_view(const ImuSample& s) {
+  bool fresh = false;
   if (first_ + n_ == buf_.size()) {
     std::copy(buf_.begin() + static_cast<std::ptrdiff_t>(first_),
               buf_.begin() + static_cast<std::ptrdiff_t>(first_ + n_), buf_.begin());
     std::copy(gyro_term_.begin() + static_cast<std::ptrdiff_t>(first_),
               gyro_term_.begin() + static_cast<std::ptrdiff_t>(first_ + n_), gyro_term_.begin());
     first_ = 0;
+    fresh = true;
   }
+  const double gt = gyro_term(s);
   buf_[first_ + n_] = s;
-  gyro_term_[first_ + n_] = gyro_term(s);
+  gyro_term_[first_ + n_] = gt;
+  sum_f_ += s.f_b;
+  sum_f2_ += s.f_b.squaredNorm();
+  sum_gt_ += gt;
   if (++n_ > window()) {
+    const ImuSample& old = buf_[first_];
+    sum_f_ -= old.f_b;
+    sum_f2_ -= old.f_b.squaredNorm();
+    sum_gt_ -= gyro_term_[first_];
     ++first_;
     --n_;
   }
+  if (fresh || !std::isfinite(sum_f2_ + sum_gt_ + sum_f_.sum()))
+    recompute_sums();
   // The sample half_ samples back has its full window once half_ newer samples exist. At the
-  // start the first samples are labelled with the (shorter) window they have.
+  // start the first samples are labelled with the (shorter) window they have. Either way
+  // the window is all of what the buffer holds.
   if (n_ < half_ + 1)
-    return std::nullopt;
-  return label(n_ - 1 - half_);
+    return {};
+  return label_whole_window();
 }
 
 std::vector<LabelledSample> ShoeDetector::flush() {
@@ -125,6 +180,7 @@ std::vector<LabelledSample> ShoeDetector::flush() {
     out.push_back(label(c));
   first_ = 0;
   n_ = 0;
+  recompute_sums();
   return out;
 }
 

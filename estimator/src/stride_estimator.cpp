@@ -14,6 +14,8 @@ std::size_t samples_for(double seconds, double rate_hz) {
 
 // Stride reasons implied by sample flags.
 std::uint32_t reasons_of(std::uint32_t flags) {
+  if (flags == kSampleOk)
+    return 0;
   std::uint32_t r = 0;
   if ((flags & kSaturated) != 0)
     r |= kSensorSaturated;
@@ -131,10 +133,9 @@ StrideEstimator::Output StrideEstimator::feed(const ImuSample& sample) {
   out_strides_.clear();
   out_traj_.clear();
   const ImuSample checked = check_sample(sample);
-  std::optional<LabelledSample> ls =
-      std::visit([&](auto& d) { return d.push(checked); }, detector_);
-  if (ls)
-    process(*ls);
+  const LabelView v = std::visit([&](auto& d) { return d.push_view(checked); }, detector_);
+  if (v.sample != nullptr)
+    process(*v.sample, v.still);
   return {out_strides_, out_traj_};
 }
 
@@ -143,7 +144,7 @@ StrideEstimator::Output StrideEstimator::finish() {
   out_traj_.clear();
   std::vector<LabelledSample> rest = std::visit([](auto& d) { return d.flush(); }, detector_);
   for (const LabelledSample& ls : rest)
-    process(ls);
+    process(ls.sample, ls.still);
   if (state_ == State::kStance) {
     for (std::size_t i = 0; i < recent_.size(); ++i) {
       if (!recent_[i].emitted)
@@ -189,6 +190,8 @@ ImuSample StrideEstimator::check_sample(const ImuSample& in) {
   prev_t_ = s.t_s;
 
   const std::uint32_t f = s.flags;
+  if (f == kSampleOk)
+    return s;
   if ((f & kSaturated) != 0)
     ++counters_.saturated;
   if ((f & kCounterGap) != 0)
@@ -208,11 +211,11 @@ ImuSample StrideEstimator::check_sample(const ImuSample& in) {
   return s;
 }
 
-void StrideEstimator::process(const LabelledSample& ls) {
-  Buffered b{ls.sample, next_index_++, Quaternion::identity()};
+void StrideEstimator::process(const ImuSample& sample, bool still) {
+  Buffered b{sample, next_index_++, Quaternion::identity()};
   switch (state_) {
     case State::kWaitStill:
-      if (!ls.still) {
+      if (!still) {
         candidate_.clear();
         break;
       }
@@ -232,14 +235,14 @@ void StrideEstimator::process(const LabelledSample& ls) {
       }
       break;
     case State::kStance:
-      if (ls.still) {
+      if (still) {
         on_still_in_stance(b);
       } else {
         on_moving_in_stance(b);
       }
       break;
     case State::kMotion:
-      on_sample_in_motion(b, ls.still);
+      on_sample_in_motion(b, still);
       break;
   }
 }
@@ -454,7 +457,7 @@ void StrideEstimator::append_propagated(const Buffered& b) {
   const Eigen::Vector3d w =
       (s_.midpoint_rate ? Eigen::Vector3d(0.5 * (prev.s.omega_b + b.s.omega_b)) : prev.s.omega_b) -
       b_int_;
-  const Quaternion q = normalized(propagate(prev.q, w, dt));  // before push_back moves prev
+  const Quaternion q = renormalized(propagate(prev.q, w, dt));  // before push_back moves prev
   seg_.push_back(b);
   seg_.back().q = q;
   live_.att.q = q;  // its Euler angles when read
@@ -544,9 +547,10 @@ void StrideEstimator::end_interval(std::size_t onset) {
   const Buffered& b0 = seg_.front();
   const double t0 = b0.s.t_s;
   const double span = seg_[m].s.t_s - t0;
+  const double inv_span = span > 0.0 ? 1.0 / span : 0.0;
+  const double inv_m = 1.0 / static_cast<double>(m);
   auto rho_of = [&](std::size_t k) {
-    return span > 0.0 ? (seg_[k].s.t_s - t0) / span
-                      : static_cast<double>(k) / static_cast<double>(m);
+    return span > 0.0 ? (seg_[k].s.t_s - t0) * inv_span : static_cast<double>(k) * inv_m;
   };
 
   // The measured tilt at the end: the foot-flat's samples so far, less its settling ones,
@@ -576,27 +580,29 @@ void StrideEstimator::end_interval(std::size_t onset) {
   const double weight = var_m > 0.0 ? sigma_d * sigma_d / (sigma_d * sigma_d + var_m) : 1.0;
   if (weight < 1.0)
     qe = normalized(slerp_from_identity(qe, weight));
-  const SlerpPath slerp_path(Quaternion::identity(), qe);  // eq. (8), from [1, 0, 0, 0]
+  const SlerpFromIdentity slerp_path(qe);  // eq. (8), from [1, 0, 0, 0]
 
   // Eqs. (8, 9): q^u_k = q^i_k ⊗ q_k, q^i_k = SLERP from [1,0,0,0] to q^e at ρ_k. The paper's
   // ρ_k = k/M assumes a uniform rate; ρ_k = (t_k - t_0)/(t_M - t_0) is the same then and
   // stays right when samples are unevenly spaced.
   qu_.resize(m + 1);
-  rho_.resize(m + 1);
-  for (std::size_t k = 0; k <= m; ++k) {
-    rho_[k] = rho_of(k);
-    qu_[k] = s_.slerp ? normalized(slerp_path.at(rho_[k]) * seg_[k].q) : seg_[k].q;
-  }
-
+  //
   // Eq. (5): gravity-compensated acceleration in R; eq. (6) by the trapezoidal rule, with
-  // null velocity imposed at both ends by removing the linear drift of the velocity.
+  // null velocity imposed at both ends by removing the linear drift of the velocity. One
+  // pass computes q^u_k, a_k and the velocity before its drift is removed.
   const Eigen::Vector3d g_r(0.0, 0.0, s_.gravity_mps2);
+  rho_.resize(m + 1);
   v_.resize(m + 1);
   p_.resize(m + 1);
+  auto corrected = [&](std::size_t k) {
+    rho_[k] = rho_of(k);
+    qu_[k] = s_.slerp ? renormalized(slerp_path.at(rho_[k]) * seg_[k].q) : seg_[k].q;
+    return Eigen::Vector3d(rotate_to_ref(qu_[k], gain_int_ * seg_[k].s.f_b) - g_r);
+  };
   v_[0].setZero();
-  Eigen::Vector3d a_prev = rotate_to_ref(qu_[0], gain_int_ * seg_[0].s.f_b) - g_r;
+  Eigen::Vector3d a_prev = corrected(0);
   for (std::size_t k = 1; k <= m; ++k) {
-    const Eigen::Vector3d a_k = rotate_to_ref(qu_[k], gain_int_ * seg_[k].s.f_b) - g_r;
+    const Eigen::Vector3d a_k = corrected(k);
     v_[k] = v_[k - 1] + 0.5 * (seg_[k].s.t_s - seg_[k - 1].s.t_s) * (a_prev + a_k);
     a_prev = a_k;
   }
@@ -769,9 +775,10 @@ void StrideEstimator::track_stance(const ImuSample& s, bool use_accel) {
   if (track_have_) {
     const double dt = std::max(0.0, s.t_s - track_t_);
     const Eigen::Vector3d w = 0.5 * (track_w_ + s.omega_b) - b_hat_;
-    const Quaternion step_dt = exp_rotation(w * dt);
-    const Quaternion step = Quaternion::identity() * step_dt;  // propagate(identity, w, dt)
-    if (dt != forget_dt_) {  // the same step as the last one (a steady rate) costs no exp
+    const Quaternion step = exp_rotation(w * dt);  // propagate(identity, w, dt)
+    // The same step as the last one (a steady rate; timestamps differ in their last bits)
+    // costs no exp: exp(-dt/τ) changes by less than 1e-9 dt/τ relative.
+    if (!(std::abs(dt - forget_dt_) <= 1e-9 * dt)) {
       forget_dt_ = dt;
       forget_ = std::exp(-dt / s_.stance_gravity_tau_s);
     }
@@ -779,7 +786,7 @@ void StrideEstimator::track_stance(const ImuSample& s, bool use_accel) {
     if (s.t_s > track_q_t_) {
       const double dq = s.t_s - std::max(track_t_, track_q_t_);
       // dq is dt once the samples are past the end of the last interval: the same step.
-      track_q_ = normalized(dq == dt && dt > 0.0 ? track_q_ * step_dt : propagate(track_q_, w, dq));
+      track_q_ = renormalized(dq == dt && dt > 0.0 ? track_q_ * step : propagate(track_q_, w, dq));
     }
   }
   if (use_accel)

@@ -5,7 +5,9 @@
 
 #include <cmath>
 #include <limits>
+#include <random>
 #include <string>
+#include <vector>
 
 #include "sim_run.hpp"
 
@@ -119,6 +121,74 @@ TEST(ShoeDetector, CentredWindowDelayAndFlush) {
   const auto rest = d.flush();
   EXPECT_EQ(labelled + static_cast<int>(rest.size()), 20);
   EXPECT_TRUE(rest.back().still);
+}
+
+// T_k by its definition (Skog et al. 2010), for the running sums to be checked against.
+double shoe_statistic(const std::vector<ImuSample>& w, const ShoeDetectorSettings& s,
+                      const Eigen::Vector3d& bias) {
+  Eigen::Vector3d f_mean = Eigen::Vector3d::Zero();
+  for (const ImuSample& x : w)
+    f_mean += x.f_b;
+  f_mean /= static_cast<double>(w.size());
+  const Eigen::Vector3d g_dir = f_mean.normalized();
+  double t = 0.0;
+  for (const ImuSample& x : w) {
+    t +=
+        (x.f_b - s.gravity_mps2 * g_dir).squaredNorm() / (s.sigma_accel_mps2 * s.sigma_accel_mps2) +
+        (x.omega_b - bias).squaredNorm() / (s.sigma_gyro_radps * s.sigma_gyro_radps);
+  }
+  return t / static_cast<double>(w.size());
+}
+
+// The statistic from running sums equals the definition over the whole window, through
+// stillness and strong motion, a bias change, and a sample too large to square (whose window
+// reads as motion, and after which the sums recover).
+TEST(ShoeDetector, RunningSumsEqualTheDefinition) {
+  ShoeDetectorSettings s;
+  ShoeDetector d(s, 200.0);
+  const std::size_t w = d.window();
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::vector<ImuSample> all;
+  Eigen::Vector3d bias = Eigen::Vector3d::Zero();
+  std::size_t checked = 0, still = 0, huge_seen = 0;
+  for (std::size_t k = 0; k < 5000; ++k) {
+    const bool moving = (k / 150) % 2 == 1;
+    ImuSample x;
+    x.t_s = static_cast<double>(k) * 0.005;
+    const double a = moving ? 6.0 : 0.05, g = moving ? 4.0 : 0.01;
+    x.f_b = Eigen::Vector3d(0.3, -1.2, 9.7) + a * Eigen::Vector3d(n(rng), n(rng), n(rng));
+    x.omega_b = Eigen::Vector3d(0.02, -0.01, 0.03) + g * Eigen::Vector3d(n(rng), n(rng), n(rng));
+    if (k == 2000)
+      x.f_b.x() = 1e200;  // |f|² overflows
+    if (k == 3000) {
+      bias = Eigen::Vector3d(0.02, -0.01, 0.03);
+      d.set_gyro_bias(bias);
+    }
+    all.push_back(x);
+    const LabelView v = d.push_view(x);
+    if (v.sample == nullptr)
+      continue;
+    const std::size_t centre = k - d.delay();
+    ASSERT_EQ(v.sample->t_s, all[centre].t_s);
+    if (k + 1 < w)
+      continue;  // the first windows are shorter
+    const std::vector<ImuSample> win(all.end() - static_cast<std::ptrdiff_t>(w), all.end());
+    if (k >= 2000 && k < 2000 + w) {
+      EXPECT_FALSE(v.still) << k;
+      ++huge_seen;
+      continue;
+    }
+    const double t = shoe_statistic(win, s, bias);
+    EXPECT_NEAR(v.statistic, t, 1e-9 * std::max(1.0, t)) << "sample " << k;
+    EXPECT_EQ(v.still, t < s.gamma) << "sample " << k;
+    still += v.still ? 1 : 0;
+    ++checked;
+  }
+  EXPECT_EQ(huge_seen, w);
+  EXPECT_GT(checked, 4900u);
+  EXPECT_GT(still, 2000u);  // both labels were exercised
+  EXPECT_LT(still, checked - 2000);
 }
 
 TEST(DetectorSettings, ValidateInWords) {

@@ -117,6 +117,46 @@ TEST(Quaternion, SmallAngleExpIsAccurate) {
   EXPECT_NEAR(rotation_angle(q), phi.norm(), 1e-22);
 }
 
+// The series used below 0.1 rad agree with libm to a rounding unit or two, and exp_rotation
+// with them is continuous where it switches to the closed form.
+TEST(Quaternion, SmallAngleSeriesMatchLibm) {
+  for (double x = 0.0; x <= 0.1; x += 1e-4) {
+    EXPECT_NEAR(cos_small(x * x), std::cos(x), 3e-16) << x;
+    EXPECT_NEAR(sinc_small(x * x), x > 0.0 ? std::sin(x) / x : 1.0, 3e-16) << x;
+  }
+  const Eigen::Vector3d axis = Eigen::Vector3d(1.0, -2.0, 0.5).normalized();
+  const double edge = 2.0 * std::sqrt(kSmallAngleSq);  // |φ| where the series stops
+  const Quaternion below = exp_rotation(axis * (edge * (1.0 - 1e-12)));
+  const Quaternion above = exp_rotation(axis * (edge * (1.0 + 1e-12)));
+  EXPECT_LT((below.coeffs() - above.coeffs()).norm(), 1e-12);
+  EXPECT_NEAR(norm(below), 1.0, 2e-16);
+}
+
+TEST(Quaternion, RenormalizedEqualsNormalized) {
+  std::mt19937_64 rng(11);
+  for (int i = 0; i < 1000; ++i) {
+    Quaternion q = random_unit(rng) * random_unit(rng);  // unit but for rounding
+    EXPECT_LT((renormalized(q).coeffs() - normalized(q).coeffs()).norm(), 3e-16);
+    q.q0 *= 1.1;                                     // far from unit: the exact path
+    EXPECT_NEAR(norm(renormalized(q)), 1.0, 5e-16);  // as normalized(q)
+  }
+}
+
+TEST(Slerp, FromIdentityForManyRhoEqualsSlerp) {
+  std::mt19937_64 rng(5);
+  for (int i = 0; i < 200; ++i) {
+    // Error quaternions of every size, small ones (the usual correction) most.
+    const double angle = i < 100 ? 1e-3 * i : 0.03 * (i - 100);
+    const Quaternion qe = exp_rotation(random_vec(rng, 1.0).normalized() * angle);
+    const Quaternion qe_far = i % 2 == 0 ? qe : -qe;  // the other sign: the same rotation
+    const SlerpFromIdentity path(qe_far);
+    for (double rho = 0.0; rho <= 1.0; rho += 0.05) {
+      const Quaternion a = path.at(rho), b = slerp_from_identity(qe_far, rho);
+      EXPECT_LT((a.coeffs() - b.coeffs()).norm(), 1e-15) << angle << " " << rho;
+    }
+  }
+}
+
 TEST(Slerp, HitsBothEnds) {
   std::mt19937_64 rng(6);
   for (int i = 0; i < 100; ++i) {

@@ -38,6 +38,15 @@ struct LabelledSample {
   double statistic = 0.0;  // the detector's test statistic for this sample (for tuning)
 };
 
+// push_view()'s result: LabelledSample without the copy of the sample, which stays in the
+// detector (or is push_view's argument) and is valid until the next call. sample is null
+// while the detector has no labelled sample to give yet.
+struct LabelView {
+  const ImuSample* sample = nullptr;
+  bool still = false;
+  double statistic = 0.0;
+};
+
 struct GyroDetectorSettings {
   int axis = 1;  // 0 = X, 1 = Y (medio-lateral in the paper), 2 = Z
   double still_threshold_radps = 25.0 * kDegToRad;  // above the paper's largest bias (15 °/s)
@@ -59,6 +68,7 @@ class GyroPhaseDetector {
   explicit GyroPhaseDetector(const GyroDetectorSettings& s = {});
   std::size_t delay() const { return 0; }
   std::optional<LabelledSample> push(const ImuSample& s);
+  LabelView push_view(const ImuSample& s);
   std::vector<LabelledSample> flush() { return {}; }
   void set_gyro_bias(const Eigen::Vector3d& b) { bias_ = b; }
 
@@ -75,11 +85,14 @@ class ShoeDetector {
   std::size_t delay() const { return half_; }
   std::size_t window() const { return 2 * half_ + 1; }
   std::optional<LabelledSample> push(const ImuSample& s);
+  LabelView push_view(const ImuSample& s);
   std::vector<LabelledSample> flush();
   void set_gyro_bias(const Eigen::Vector3d& b);
 
  private:
   LabelledSample label(std::size_t centre) const;
+  LabelView label_whole_window() const;
+  void recompute_sums();
   double gyro_term(const ImuSample& s) const {
     return (s.omega_b - bias_).squaredNorm() * inv_sg2_;
   }
@@ -89,6 +102,7 @@ class ShoeDetector {
   std::size_t half_ = 1;
   double inv_sa2_ = 1.0;  // 1/σ_a², s⁴/m²
   double inv_sg2_ = 1.0;  // 1/σ_ω², s²/rad²
+  double inv_w_ = 1.0;    // 1/W
   // The window, at most 2*half_+1 samples, is buf_[first_, first_ + n_): contiguous, so
   // the sums over it index an array (a deque's indexing cost more than the sums). A new
   // sample goes after the last; when the storage is used up, the window is moved to its
@@ -96,6 +110,12 @@ class ShoeDetector {
   std::vector<ImuSample> buf_;
   std::vector<double> gyro_term_;  // |ω_j - b|²/σ_ω² of buf_[j], with the current bias b
   std::size_t first_ = 0, n_ = 0;
+  // Running sums over the window, for push(): Σ f_j, Σ |f_j|², Σ gyro_term_j. Each new
+  // sample is added and the one leaving subtracted; they are summed afresh whenever the
+  // window is moved (every 3 W samples, which bounds the rounding they collect), when the
+  // bias changes, and when one is not finite (a huge sample left, say).
+  Eigen::Vector3d sum_f_{0, 0, 0};
+  double sum_f2_ = 0.0, sum_gt_ = 0.0;
 };
 
 }  // namespace gaitd::est

@@ -42,6 +42,20 @@ inline double sinc(double x) {
   return std::sin(x) / x;
 }
 
+// cos(x) and sin(x)/x for a small angle, from x² alone (no square root, no libm): their
+// Taylor series to the x⁸ terms. For x² ≤ kSmallAngleSq (|x| ≤ 0.1 rad) the first term left
+// out is below 3e-17, a quarter of the rounding unit of 1: the results are those of std::cos
+// and std::sin(x)/x to the last bit or two. A strap-down step turns the foot by
+// |ω| T / 2 ≈ 0.025 rad at 10 rad/s and 200 Hz, so every step in a walk is on this path.
+inline constexpr double kSmallAngleSq = 0.01;
+inline double cos_small(double x2) {
+  return 1.0 + x2 * (-1.0 / 2.0 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40320.0))));
+}
+inline double sinc_small(double x2) {
+  return 1.0 +
+         x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362880.0))));
+}
+
 // Eq. (12): q_a ⊗ q_b = [q_a q_b - e_a·e_b, q_a e_b + q_b e_a + e_a × e_b].
 inline Quaternion operator*(const Quaternion& a, const Quaternion& b) {
   return {a.q0 * b.q0 - a.e.dot(b.e), a.q0 * b.e + b.q0 * a.e + a.e.cross(b.e)};
@@ -60,6 +74,18 @@ inline double norm(const Quaternion& q) {
 inline Quaternion normalized(const Quaternion& q) {
   const double n = norm(q);
   return {q.q0 / n, q.e / n};
+}
+
+// normalized(q) for a q that is a unit quaternion but for rounding (a product of unit
+// quaternions): with |q|² = 1 + d, 1/|q| = 1 - d/2 + O(d²), exact to below the rounding
+// unit while |d| < 1e-8; no square root and no division. Anything further from unit length
+// is normalised exactly.
+inline Quaternion renormalized(const Quaternion& q) {
+  const double n2 = q.q0 * q.q0 + q.e.squaredNorm();
+  if (!(std::abs(n2 - 1.0) < 1e-8))
+    return normalized(q);
+  const double f = 1.5 - 0.5 * n2;
+  return {q.q0 * f, q.e * f};
 }
 
 // Eq. (14): q^-1 = [q0, -e] / |q|². Precondition: |q| > 0.
@@ -105,11 +131,15 @@ inline Quaternion from_axis_angle(const Eigen::Vector3d& u, double theta) {
   return {std::cos(0.5 * theta), std::sin(0.5 * theta) * u};
 }
 
-// exp of a rotation vector φ (rad): the unit quaternion turning by |φ| about φ/|φ|.
-// Exact at all angles; at φ → 0 it tends to the identity without a division by zero.
+// exp of a rotation vector φ (rad): the unit quaternion turning by |φ| about φ/|φ|,
+// [cos(|φ|/2), sinc(|φ|/2) φ/2]. Exact at all angles; at φ → 0 it tends to the identity
+// without a division by zero. Below |φ| = 0.2 rad it is evaluated by the series.
 inline Quaternion exp_rotation(const Eigen::Vector3d& phi) {
-  const double a = phi.norm();
-  return {std::cos(0.5 * a), 0.5 * sinc(0.5 * a) * phi};
+  const double h2 = 0.25 * phi.squaredNorm();  // (|φ|/2)²
+  if (h2 <= kSmallAngleSq)
+    return {cos_small(h2), 0.5 * sinc_small(h2) * phi};
+  const double a = std::sqrt(h2);
+  return {std::cos(a), 0.5 * sinc(a) * phi};
 }
 
 // Eq. (3): one exact propagation step for ω_b (rad/s, in B) constant over T (s):
@@ -169,6 +199,35 @@ inline Quaternion slerp(const Quaternion& a, Quaternion b, double rho) {
 inline Quaternion slerp_from_identity(const Quaternion& qe, double rho) {
   return slerp(Quaternion::identity(), qe, rho);
 }
+
+// The same path, for many ρ: with q^e = [cos Ω, sin Ω u] (short arc, Ω ≤ π/2) eq. (8) from
+// the identity is q^i(ρ) = [cos ρΩ, sin ρΩ u] = [cos ρΩ, ρ sinc(ρΩ) / sinc(Ω) e^e]: one cosine
+// and one sine per ρ (the series for small angles, as the correction usually is) and no
+// normalisation. Equal to slerp_from_identity(q^e, ρ) but for rounding.
+class SlerpFromIdentity {
+ public:
+  explicit SlerpFromIdentity(Quaternion qe) {
+    if (qe.q0 < 0.0)
+      qe = -qe;
+    const double s = qe.e.norm();
+    omega_ = std::atan2(s, qe.q0);
+    e_ = qe.e / sinc(omega_);  // = Ω u (with Ω → 0: e^e)
+    if (s > 0.0 && !(std::abs(qe.q0 * qe.q0 + s * s - 1.0) < 1e-8)) {
+      e_ = qe.e / s * omega_;  // not a unit quaternion: its rotation, at unit length
+    }
+  }
+  Quaternion at(double rho) const {
+    const double x = rho * omega_;
+    const double x2 = x * x;
+    if (x2 <= kSmallAngleSq)
+      return {cos_small(x2), rho * sinc_small(x2) * e_};
+    return {std::cos(x), rho * sinc(x) * e_};
+  }
+
+ private:
+  double omega_ = 0.0;   // Ω, half the rotation angle of q^e, rad
+  Eigen::Vector3d e_{};  // Ω u, so that q^i(ρ) = [cos ρΩ, sinc(ρΩ) ρ Ω u]
+};
 
 // The yaw ψ of to_euler(q) alone, by the same arithmetic (one atan2 instead of three
 // transcendental calls, where only the heading is needed). Precondition: |q| = 1.

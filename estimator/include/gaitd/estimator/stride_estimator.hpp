@@ -220,7 +220,7 @@ class StrideEstimator {
     Quaternion q;  // propagated attitude q_k (eq. 3)
   };
 
-  void process(const LabelledSample& ls);
+  void process(const ImuSample& sample, bool still);
   ImuSample check_sample(const ImuSample& in);
   void on_still_in_stance(const Buffered& b);
   void on_moving_in_stance(const Buffered& b);
