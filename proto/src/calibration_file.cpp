@@ -2,10 +2,13 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdint>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <span>
 #include <sstream>
+#include <stdexcept>
 #include <utility>
 #include <vector>
 
@@ -16,10 +19,20 @@ using Json = nlohmann::json;
 
 using Keys = std::span<const std::string_view>;
 
-constexpr std::array<std::string_view, 7> kTopKeys = {
+constexpr int kOldestVersion = 1;
+// Version 1 keys; version 2 adds "ranges" (before "points") and per point "fit".
+constexpr std::array<std::string_view, 7> kTopKeysV1 = {
     "format", "version", "sensor", "description", "gyro_unit_note", "accel_unit_note", "points"};
-constexpr std::array<std::string_view, 3> kPointKeys = {"temp_c", "gyro", "accel"};
+constexpr std::array<std::string_view, 8> kTopKeysV2 = {
+    "format",         "version",         "sensor", "description",
+    "gyro_unit_note", "accel_unit_note", "ranges", "points"};
+constexpr std::array<std::string_view, 3> kPointKeysV1 = {"temp_c", "gyro", "accel"};
+constexpr std::array<std::string_view, 4> kPointKeysV2 = {"temp_c", "gyro", "accel", "fit"};
 constexpr std::array<std::string_view, 2> kSensorKeys = {"scale", "bias"};
+constexpr std::array<std::string_view, 2> kRangesKeys = {"gyro_dps", "accel_g"};
+constexpr std::array<std::string_view, 7> kFitKeys = {
+    "orientations",         "still_samples",         "rotations",    "accel_rms_mps2",
+    "gyro_still_rms_radps", "gyro_rotation_rms_rad", "temp_spread_c"};
 
 std::string join(Keys words) {
   std::string out;
@@ -36,17 +49,19 @@ class DocumentReader {
  public:
   explicit DocumentReader(std::string source) : source_(std::move(source)) {}
 
-  est::CalibrationTable read(const Json& doc, CalibrationMeta* meta) const {
+  est::CalibrationTable read(const Json& doc, CalibrationMeta* meta) {
     if (!doc.is_object())
       fail("", "expected a JSON object at the top level");
-    check_keys(doc, "", kTopKeys);
-    check_format(doc);
+    version_ = check_format(doc);
+    check_keys(doc, "", version_ >= 2 ? Keys(kTopKeysV2) : Keys(kTopKeysV1));
     CalibrationMeta m;
     m.sensor = optional_string(doc, "sensor");
     m.description = optional_string(doc, "description");
     m.gyro_unit_note = optional_string(doc, "gyro_unit_note");
     m.accel_unit_note = optional_string(doc, "accel_unit_note");
-    est::CalibrationTable table = read_points(doc);
+    if (const auto r = doc.find("ranges"); r != doc.end())
+      m.ranges = read_ranges(*r);
+    est::CalibrationTable table = read_points(doc, m.fit);
     if (meta != nullptr)
       *meta = std::move(m);
     return table;
@@ -60,7 +75,10 @@ class DocumentReader {
   void check_keys(const Json& obj, const std::string& path, Keys allowed) const {
     for (const auto& [key, value] : obj.items()) {
       if (std::find(allowed.begin(), allowed.end(), key) == allowed.end()) {
-        fail(child(path, key), "unknown key (expected " + join(allowed) + ")");
+        // A version-2 key in a version-1 file: say so rather than only "unknown".
+        const bool v2_key = version_ < 2 && (path.empty() ? key == "ranges" : key == "fit");
+        fail(child(path, key), "unknown key (expected " + join(allowed) + ")" +
+                                   (v2_key ? "; " + key + " needs \"version\": 2" : ""));
       }
     }
   }
@@ -69,7 +87,8 @@ class DocumentReader {
     return path.empty() ? std::string(key) : path + "." + std::string(key);
   }
 
-  void check_format(const Json& doc) const {
+  // Returns the file's version (1 or 2).
+  int check_format(const Json& doc) const {
     const auto format = doc.find("format");
     if (format == doc.end()) {
       fail("format", "missing (a gaitd calibration file has \"format\": \"gaitd-calibration\")");
@@ -82,11 +101,66 @@ class DocumentReader {
       fail("version", "missing (expected 1)");
     if (!version->is_number_integer())
       fail("version", "expected an integer, found " + version->dump());
-    if (version->get<long long>() != kCalibrationVersion) {
-      fail("version", "version " + version->dump() +
-                          " is not supported (this gaitd reads version " +
-                          std::to_string(kCalibrationVersion) + ")");
+    const bool known = version->is_number_unsigned() &&
+                       version->get<std::uint64_t>() >= std::uint64_t{kOldestVersion} &&
+                       version->get<std::uint64_t>() <= std::uint64_t{kCalibrationVersion};
+    if (!known) {
+      fail("version",
+           "version " + version->dump() + " is not supported (this gaitd reads versions " +
+               std::to_string(kOldestVersion) + " to " + std::to_string(kCalibrationVersion) + ")");
     }
+    return static_cast<int>(version->get<std::uint64_t>());
+  }
+
+  // "ranges": {"gyro_dps": 2000, "accel_g": 16}; each key optional (left out = not stated),
+  // when given a full scale > 0.
+  CalibrationRanges read_ranges(const Json& r) const {
+    if (!r.is_object())
+      fail("ranges", "expected an object with gyro_dps and/or accel_g, found " + r.dump());
+    check_keys(r, "ranges", kRangesKeys);
+    CalibrationRanges out;
+    const auto full_scale = [&](const char* key, const char* unit, double& value) {
+      const auto it = r.find(key);
+      if (it == r.end())
+        return;
+      value = number(*it, child("ranges", key));
+      if (!(value > 0.0)) {
+        fail(child("ranges", key), std::string("expected the full scale in ") + unit +
+                                       " (a number > 0; leave the key out if not known), found " +
+                                       it->dump());
+      }
+    };
+    full_scale("gyro_dps", "°/s", out.gyro_dps);
+    full_scale("accel_g", "g", out.accel_g);
+    return out;
+  }
+
+  CalibrationPointFit read_fit(const Json& f, const std::string& path) const {
+    if (!f.is_object())
+      fail(path, "expected an object with " + join(kFitKeys) + ", found " + f.dump());
+    check_keys(f, path, kFitKeys);
+    const auto count = [&](const char* key) {
+      const Json& v = required(f, path, key);
+      if (!v.is_number_unsigned())
+        fail(child(path, key), "expected an integer >= 0, found " + v.dump());
+      return static_cast<std::size_t>(v.get<std::uint64_t>());
+    };
+    const auto non_negative = [&](const char* key) {
+      const Json& v = required(f, path, key);
+      const double x = number(v, child(path, key));
+      if (!(x >= 0.0))
+        fail(child(path, key), "expected a number >= 0, found " + v.dump());
+      return x;
+    };
+    CalibrationPointFit out;
+    out.orientations = count("orientations");
+    out.still_samples = count("still_samples");
+    out.rotations = count("rotations");
+    out.accel_rms_mps2 = non_negative("accel_rms_mps2");
+    out.gyro_still_rms_radps = non_negative("gyro_still_rms_radps");
+    out.gyro_rotation_rms_rad = non_negative("gyro_rotation_rms_rad");
+    out.temp_spread_c = non_negative("temp_spread_c");
+    return out;
   }
 
   std::string optional_string(const Json& doc, const char* key) const {
@@ -105,16 +179,38 @@ class DocumentReader {
     return *it;
   }
 
-  est::CalibrationTable read_points(const Json& doc) const {
+  // fit receives the points' "fit" objects in temperature order (the table's order), or
+  // stays empty when no point has one.
+  est::CalibrationTable read_points(const Json& doc, std::vector<CalibrationPointFit>& fit) const {
     const Json& points = required(doc, "", "points");
     if (!points.is_array())
       fail("points", "expected an array of temperature points");
     if (points.empty())
       fail("points", "expected at least one temperature point");
     std::vector<est::CalibrationPoint> out;
+    std::vector<CalibrationPointFit> fits;
     for (std::size_t i = 0; i < points.size(); ++i) {
-      out.push_back(read_point(points[i], "points[" + std::to_string(i) + "]"));
+      const std::string path = "points[" + std::to_string(i) + "]";
+      out.push_back(read_point(points[i], path));
+      // "fit" on every point or on none: a table half of whose points say how well they were
+      // fitted is more likely a hand-edited mistake than a meaningful file.
+      const auto f = points[i].find("fit");
+      const bool has_fit = f != points[i].end();
+      if (i > 0 && has_fit != !fits.empty()) {
+        fail(child(path, "fit"), has_fit ? "given here but not on points[0] (give fit on every "
+                                           "point or on none)"
+                                         : "missing (points[0] has fit; give fit on every point "
+                                           "or on none)");
+      }
+      if (has_fit)
+        fits.push_back(read_fit(*f, child(path, "fit")));
     }
+    // The table sorts its points by temperature; sort the fits the same way (the temperatures
+    // are finite, and set_points below rejects two equal ones).
+    std::vector<std::size_t> order(out.size());
+    std::iota(order.begin(), order.end(), std::size_t{0});
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return out[a].temp_c < out[b].temp_c; });
     est::CalibrationTable table;
     std::string problem = table.set_points(std::move(out));
     if (!problem.empty()) {
@@ -123,13 +219,18 @@ class DocumentReader {
       }
       fail("points", problem);
     }
+    fit.clear();
+    for (std::size_t i : order) {
+      if (!fits.empty())
+        fit.push_back(fits[i]);
+    }
     return table;
   }
 
   est::CalibrationPoint read_point(const Json& p, const std::string& path) const {
     if (!p.is_object())
       fail(path, "expected an object with temp_c, gyro and accel");
-    check_keys(p, path, kPointKeys);
+    check_keys(p, path, version_ >= 2 ? Keys(kPointKeysV2) : Keys(kPointKeysV1));
     est::CalibrationPoint point;
     point.temp_c = number(required(p, path, "temp_c"), child(path, "temp_c"));
     read_sensor(required(p, path, "gyro"), child(path, "gyro"), point.gyro_scale, point.gyro_bias);
@@ -180,6 +281,7 @@ class DocumentReader {
   }
 
   std::string source_;
+  int version_ = 1;
 };
 
 // The 1-based line of a byte offset of nlohmann's parse_error (the offset counts the
@@ -222,6 +324,26 @@ void write_meta(std::ostringstream& out, const char* key, const std::string& val
     out << "  \"" << key << "\": " << text(value) << ",\n";
 }
 
+// "ranges": {"gyro_dps": 2000, "accel_g": 16}, leaving out the values not stated (0).
+std::string ranges_json(const CalibrationRanges& r) {
+  std::string out = "{";
+  if (r.gyro_dps != 0.0)
+    out += "\"gyro_dps\": " + num(r.gyro_dps);
+  if (r.accel_g != 0.0)
+    out += std::string(out.size() > 1 ? ", " : "") + "\"accel_g\": " + num(r.accel_g);
+  return out + "}";
+}
+
+std::string fit_json(const CalibrationPointFit& f) {
+  return "{\"orientations\": " + std::to_string(f.orientations) +
+         ", \"still_samples\": " + std::to_string(f.still_samples) +
+         ", \"rotations\": " + std::to_string(f.rotations) + ",\n              " +
+         "\"accel_rms_mps2\": " + num(f.accel_rms_mps2) +
+         ", \"gyro_still_rms_radps\": " + num(f.gyro_still_rms_radps) + ",\n              " +
+         "\"gyro_rotation_rms_rad\": " + num(f.gyro_rotation_rms_rad) +
+         ", \"temp_spread_c\": " + num(f.temp_spread_c) + "}";
+}
+
 }  // namespace
 
 est::CalibrationTable parse_calibration_json(std::string_view text, std::string_view source_name,
@@ -251,23 +373,33 @@ est::CalibrationTable load_calibration_file(const std::filesystem::path& path,
 
 std::string write_calibration_json(const est::CalibrationTable& table,
                                    const CalibrationMeta& meta) {
+  const auto& points = table.points();
+  if (!meta.fit.empty() && meta.fit.size() != points.size()) {
+    throw std::invalid_argument("write_calibration_json: " + std::to_string(meta.fit.size()) +
+                                " fit entries for " + std::to_string(points.size()) + " points");
+  }
+  // Version 1 unless a version-2 key is written, so that version-1 tables stay byte-identical.
+  const bool v2 = meta.ranges.has_value() || !meta.fit.empty();
   std::ostringstream out;
   out << "{\n  \"format\": " << text(std::string(kCalibrationFormat)) << ",\n"
-      << "  \"version\": " << kCalibrationVersion << ",\n";
+      << "  \"version\": " << (v2 ? 2 : 1) << ",\n";
   write_meta(out, "sensor", meta.sensor);
   write_meta(out, "description", meta.description);
   write_meta(out, "gyro_unit_note", meta.gyro_unit_note);
   write_meta(out, "accel_unit_note", meta.accel_unit_note);
+  if (meta.ranges)
+    out << "  \"ranges\": " << ranges_json(*meta.ranges) << ",\n";
   out << "  \"points\": [\n";
-  const auto& points = table.points();
   for (std::size_t i = 0; i < points.size(); ++i) {
     const est::CalibrationPoint& p = points[i];
     out << "    {\n      \"temp_c\": " << num(p.temp_c) << ",\n"
         << "      \"gyro\": {\"scale\": " << scale_json(p.gyro_scale)
         << ", \"bias\": " << vec(p.gyro_bias) << "},\n"
         << "      \"accel\": {\"scale\": " << scale_json(p.accel_scale)
-        << ", \"bias\": " << vec(p.accel_bias) << "}\n"
-        << "    }" << (i + 1 < points.size() ? "," : "") << "\n";
+        << ", \"bias\": " << vec(p.accel_bias) << "}";
+    if (!meta.fit.empty())
+      out << ",\n      \"fit\": " << fit_json(meta.fit[i]);
+    out << "\n    }" << (i + 1 < points.size() ? "," : "") << "\n";
   }
   out << "  ]\n}\n";
   return out.str();

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <stdexcept>
 #include <string>
 
 #include "gaitd/proto/calibration_file.hpp"
@@ -56,7 +57,11 @@ est::CalibrationTable awkward_table() {
 
 TEST(CalibrationFile, RoundTripIsExact) {
   const est::CalibrationTable table = awkward_table();
-  CalibrationMeta meta{"left foot", "bench, 2024-05-02", "V", "V \"raw\""};
+  CalibrationMeta meta;
+  meta.sensor = "left foot";
+  meta.description = "bench, 2024-05-02";
+  meta.gyro_unit_note = "V";
+  meta.accel_unit_note = "V \"raw\"";
   const std::string text = write_calibration_json(table, meta);
   CalibrationMeta back_meta;
   const est::CalibrationTable back = parse_calibration_json(text, "rt.json", &back_meta);
@@ -153,8 +158,12 @@ TEST(CalibrationFile, ErrorsInTheHeader) {
   EXPECT_THAT(error_of(R"({"version": 1)" + points), StartsWith("cal.json: format: missing"));
   EXPECT_EQ(error_of(R"({"format": "gaitd-cal", "version": 1)" + points),
             R"(cal.json: format: expected "gaitd-calibration", found "gaitd-cal")");
-  EXPECT_EQ(error_of(R"({"format": "gaitd-calibration", "version": 2)" + points),
-            "cal.json: version: version 2 is not supported (this gaitd reads version 1)");
+  EXPECT_EQ(error_of(R"({"format": "gaitd-calibration", "version": 3)" + points),
+            "cal.json: version: version 3 is not supported (this gaitd reads versions 1 to 2)");
+  EXPECT_EQ(error_of(R"({"format": "gaitd-calibration", "version": 0)" + points),
+            "cal.json: version: version 0 is not supported (this gaitd reads versions 1 to 2)");
+  EXPECT_EQ(error_of(R"({"format": "gaitd-calibration", "version": -1)" + points),
+            "cal.json: version: version -1 is not supported (this gaitd reads versions 1 to 2)");
   EXPECT_EQ(error_of(R"({"format": "gaitd-calibration", "version": "1")" + points),
             R"(cal.json: version: expected an integer, found "1")");
   EXPECT_EQ(error_of(R"({"format": "gaitd-calibration", "version": 1, "sensor": 3)" + points),
@@ -226,7 +235,9 @@ TEST(CalibrationFile, LoadAndSaveFiles) {
       ("gaitd_test_cal_" + std::to_string(::testing::UnitTest::GetInstance()->random_seed()));
   std::filesystem::create_directories(dir);
   const auto path = dir / "imu.json";
-  save_calibration_file(path, awkward_table(), {"imu", "", "", ""});
+  CalibrationMeta imu;
+  imu.sensor = "imu";
+  save_calibration_file(path, awkward_table(), imu);
   CalibrationMeta meta;
   const est::CalibrationTable t = load_calibration_file(path, &meta);
   EXPECT_EQ(meta.sensor, "imu");
@@ -247,6 +258,203 @@ TEST(CalibrationFile, LoadAndSaveFiles) {
     EXPECT_THAT(e.what(), HasSubstr("missing.json: cannot open"));
   }
   std::filesystem::remove_all(dir);
+}
+
+// ---- version 2: ranges and per-point fit ----
+
+std::string doc2(const std::string& extra, const std::string& points) {
+  return R"({"format": "gaitd-calibration", "version": 2)" + extra + R"(, "points": )" + points +
+         "}";
+}
+
+const std::string kFit =
+    R"({"orientations": 6, "still_samples": 1200, "rotations": 3, "accel_rms_mps2": 0.002,
+        "gyro_still_rms_radps": 0.0004, "gyro_rotation_rms_rad": 0.003, "temp_spread_c": 0.5})";
+
+// kPoint at temperature t, with `fit` (a JSON object) when not empty.
+std::string point_at(const std::string& t, const std::string& fit = "") {
+  std::string p = kPoint;
+  p.replace(p.find("25"), 2, t);
+  if (!fit.empty())
+    p.insert(p.rfind('}'), ", \"fit\": " + fit);
+  return p;
+}
+
+CalibrationPointFit fit_of(std::size_t n, double x) {
+  CalibrationPointFit f;
+  f.orientations = n;
+  f.still_samples = 100 * n + 7;
+  f.rotations = n % 4;
+  f.accel_rms_mps2 = x;
+  f.gyro_still_rms_radps = x / 3.0;
+  f.gyro_rotation_rms_rad = 0.0;
+  f.temp_spread_c = 0.1 + 0.2;
+  return f;
+}
+
+// A file without ranges and fit is written exactly as version-1 writers wrote it.
+TEST(CalibrationFileV2, WithoutNewKeysTheWriterWritesVersion1Unchanged) {
+  const est::CalibrationTable t = parse_calibration_json(doc("[" + kPoint + "]"), "v1.json");
+  CalibrationMeta meta;
+  meta.sensor = "imu";
+  EXPECT_EQ(write_calibration_json(t, meta),
+            "{\n"
+            "  \"format\": \"gaitd-calibration\",\n"
+            "  \"version\": 1,\n"
+            "  \"sensor\": \"imu\",\n"
+            "  \"points\": [\n"
+            "    {\n"
+            "      \"temp_c\": 25.0,\n"
+            "      \"gyro\": {\"scale\": [1.0, 2.0, 3.0], \"bias\": [0.1, 0.2, 0.3]},\n"
+            "      \"accel\": {\"scale\": [1.0, 1.0, 1.0], \"bias\": [0.0, 0.0, 0.0]}\n"
+            "    }\n"
+            "  ]\n"
+            "}\n");
+  // A version-1 file reads with no ranges and no fit.
+  CalibrationMeta back;
+  back.ranges = CalibrationRanges{1.0, 1.0};
+  back.fit.resize(1);
+  (void)parse_calibration_json(doc("[" + kPoint + "]"), "v1.json", &back);
+  EXPECT_FALSE(back.ranges.has_value());
+  EXPECT_TRUE(back.fit.empty());
+}
+
+TEST(CalibrationFileV2, RoundTripIsExact) {
+  const est::CalibrationTable table = awkward_table();
+  CalibrationMeta meta;
+  meta.sensor = "left foot";
+  meta.ranges = CalibrationRanges{2000.0, 1.0 / 3.0};
+  meta.fit = {fit_of(6, 0.0123456789), fit_of(9, 1e-17)};
+  const std::string text = write_calibration_json(table, meta);
+  EXPECT_THAT(text, HasSubstr("\"version\": 2,"));
+  EXPECT_THAT(text,
+              HasSubstr("\"ranges\": {\"gyro_dps\": 2000.0, \"accel_g\": 0.3333333333333333}"));
+  EXPECT_THAT(text, HasSubstr("\"orientations\": 6, \"still_samples\": 607, \"rotations\": 2"));
+  CalibrationMeta back;
+  const est::CalibrationTable t = parse_calibration_json(text, "v2.json", &back);
+  EXPECT_EQ(back, meta);  // bit for bit, fit in temperature order
+  ASSERT_EQ(t.points().size(), 2u);
+  EXPECT_EQ(t.points()[1].gyro_scale, table.points()[1].gyro_scale);
+  EXPECT_EQ(write_calibration_json(t, back), text);
+}
+
+TEST(CalibrationFileV2, RangesAloneOrFitAloneMakeVersion2) {
+  const est::CalibrationTable t = parse_calibration_json(doc("[" + kPoint + "]"), "v1.json");
+  CalibrationMeta ranges_only;
+  ranges_only.ranges = CalibrationRanges{0.0, 16.0};  // gyro not stated: left out
+  const std::string a = write_calibration_json(t, ranges_only);
+  EXPECT_THAT(a, HasSubstr("\"version\": 2,\n  \"ranges\": {\"accel_g\": 16.0},\n  \"points\""));
+  CalibrationMeta back;
+  (void)parse_calibration_json(a, "a.json", &back);
+  EXPECT_EQ(back, ranges_only);
+
+  CalibrationMeta empty_ranges;
+  empty_ranges.ranges = CalibrationRanges{};
+  const std::string b = write_calibration_json(t, empty_ranges);
+  EXPECT_THAT(b, HasSubstr("\"ranges\": {},"));
+  (void)parse_calibration_json(b, "b.json", &back);
+  EXPECT_EQ(back, empty_ranges);
+
+  CalibrationMeta fit_only;
+  fit_only.fit = {fit_of(7, 0.5)};
+  const std::string c = write_calibration_json(t, fit_only);
+  EXPECT_THAT(c, AllOf(HasSubstr("\"version\": 2,"), Not(HasSubstr("ranges"))));
+  (void)parse_calibration_json(c, "c.json", &back);
+  EXPECT_EQ(back, fit_only);
+}
+
+TEST(CalibrationFileV2, FitFollowsItsPointWhenPointsAreSorted) {
+  CalibrationMeta meta;
+  const est::CalibrationTable t = parse_calibration_json(
+      doc2("", "[" + point_at("35", R"({"orientations": 35, "still_samples": 1, "rotations": 0,
+          "accel_rms_mps2": 0, "gyro_still_rms_radps": 0, "gyro_rotation_rms_rad": 0,
+          "temp_spread_c": 0})") +
+                   "," + point_at("15", kFit) + "]"),
+      "s.json", &meta);
+  ASSERT_EQ(meta.fit.size(), 2u);
+  EXPECT_EQ(t.points()[0].temp_c, 15.0);
+  EXPECT_EQ(meta.fit[0].orientations, 6u);
+  EXPECT_EQ(meta.fit[0].still_samples, 1200u);
+  EXPECT_EQ(meta.fit[0].temp_spread_c, 0.5);
+  EXPECT_EQ(meta.fit[1].orientations, 35u);
+  EXPECT_FALSE(meta.ranges.has_value());
+}
+
+TEST(CalibrationFileV2, Version2KeysInAVersion1FileAreErrors) {
+  EXPECT_EQ(error_of(R"({"format": "gaitd-calibration", "version": 1, "ranges": {},
+                        "points": [)" +
+                     kPoint + "]}"),
+            "cal.json: ranges: unknown key (expected format, version, sensor, description, "
+            "gyro_unit_note, accel_unit_note, points); ranges needs \"version\": 2");
+  EXPECT_EQ(error_of(doc("[" + point_at("25", kFit) + "]")),
+            "cal.json: points[0].fit: unknown key (expected temp_c, gyro, accel); fit needs "
+            "\"version\": 2");
+  EXPECT_THAT(error_of(doc2(R"(, "rangez": {})", "[" + kPoint + "]")),
+              StartsWith("cal.json: rangez: unknown key (expected format, version, sensor, "
+                         "description, gyro_unit_note, accel_unit_note, ranges, points)"));
+}
+
+TEST(CalibrationFileV2, RangesErrors) {
+  const std::string pts = "[" + kPoint + "]";
+  EXPECT_EQ(error_of(doc2(R"(, "ranges": [2000, 16])", pts)),
+            "cal.json: ranges: expected an object with gyro_dps and/or accel_g, found [2000,16]");
+  EXPECT_EQ(error_of(doc2(R"(, "ranges": {"gyro_dps": 0})", pts)),
+            "cal.json: ranges.gyro_dps: expected the full scale in °/s (a number > 0; leave the "
+            "key out if not known), found 0");
+  EXPECT_EQ(error_of(doc2(R"(, "ranges": {"accel_g": -16})", pts)),
+            "cal.json: ranges.accel_g: expected the full scale in g (a number > 0; leave the "
+            "key out if not known), found -16");
+  EXPECT_EQ(error_of(doc2(R"(, "ranges": {"accel_g": "16g"})", pts)),
+            R"(cal.json: ranges.accel_g: expected a number, found "16g")");
+  EXPECT_EQ(error_of(doc2(R"(, "ranges": {"gyro": 2000})", pts)),
+            "cal.json: ranges.gyro: unknown key (expected gyro_dps, accel_g)");
+}
+
+TEST(CalibrationFileV2, FitErrors) {
+  const auto fit_error = [](const std::string& fit) {
+    return error_of(doc2("", "[" + point_at("25", fit) + "]"));
+  };
+  const auto with = [](const std::string& key, const std::string& value) {
+    std::string f = kFit;
+    const std::size_t at = f.find("\"" + key + "\": ") + key.size() + 4;
+    f.replace(at, f.find_first_of(",}", at) - at, value);
+    return f;
+  };
+  EXPECT_EQ(fit_error(with("orientations", "-1")),
+            "cal.json: points[0].fit.orientations: expected an integer >= 0, found -1");
+  EXPECT_EQ(fit_error(with("still_samples", "12.5")),
+            "cal.json: points[0].fit.still_samples: expected an integer >= 0, found 12.5");
+  EXPECT_EQ(fit_error(with("rotations", "\"3\"")),
+            R"(cal.json: points[0].fit.rotations: expected an integer >= 0, found "3")");
+  EXPECT_EQ(fit_error(with("accel_rms_mps2", "-0.001")),
+            "cal.json: points[0].fit.accel_rms_mps2: expected a number >= 0, found -0.001");
+  EXPECT_EQ(fit_error(with("temp_spread_c", "null")),
+            "cal.json: points[0].fit.temp_spread_c: expected a number, found null");
+  EXPECT_EQ(fit_error(R"({"orientations": 6})"), "cal.json: points[0].fit.still_samples: missing");
+  EXPECT_THAT(fit_error("[6]"), StartsWith("cal.json: points[0].fit: expected an object with "
+                                           "orientations, still_samples, rotations,"));
+  EXPECT_THAT(fit_error(with("rotations", "3, \"rms\": 1")),
+              StartsWith("cal.json: points[0].fit.rms: unknown key (expected orientations, "));
+  CalibrationMeta meta;  // zero counts and zero residuals are valid
+  EXPECT_NO_THROW((void)parse_calibration_json(
+      doc2("", "[" + point_at("25", with("still_samples", "0")) + "]"), "z.json", &meta));
+  EXPECT_EQ(meta.fit.at(0).still_samples, 0u);
+}
+
+TEST(CalibrationFileV2, FitOnEveryPointOrOnNone) {
+  EXPECT_EQ(error_of(doc2("", "[" + point_at("15", kFit) + "," + point_at("25") + "]")),
+            "cal.json: points[1].fit: missing (points[0] has fit; give fit on every point or on "
+            "none)");
+  EXPECT_EQ(error_of(doc2("", "[" + point_at("15") + "," + point_at("20") + "," +
+                                  point_at("25", kFit) + "]")),
+            "cal.json: points[2].fit: given here but not on points[0] (give fit on every point "
+            "or on none)");
+}
+
+TEST(CalibrationFileV2, WriterRefusesAFitListOfTheWrongLength) {
+  CalibrationMeta meta;
+  meta.fit = {fit_of(6, 0.1)};
+  EXPECT_THROW((void)write_calibration_json(awkward_table(), meta), std::invalid_argument);
 }
 
 }  // namespace
