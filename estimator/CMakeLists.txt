@@ -1,6 +1,8 @@
 # The estimator: a pure library. Eigen only: no I/O, no clock, no logging, no Boost.
 add_library(gaitd_estimator
   src/calibration.cpp
+  src/calibration_fit.cpp
+  src/calibration_sim.cpp
   src/phase_detector.cpp
   src/stride_estimator.cpp
   src/simulation.cpp
