@@ -108,11 +108,14 @@ struct SensorKey {
 constexpr unsigned bit(Transport t) {
   return 1U << static_cast<unsigned>(t);
 }
-constexpr std::array<SensorKey, 20> kSensorKeys = {{
+constexpr std::array<SensorKey, 23> kSensorKeys = {{
     {"name", 0},
     {"transport", 0},
     {"rate_hz", 0},
     {"calibration", 0},
+    {"gyro_range_dps", 0},
+    {"accel_range_g", 0},
+    {"temp_range_c", 0},
     {"mounting_rpy_deg", 0},
     {"mounting", 0},
     {"record", 0},
@@ -679,6 +682,7 @@ class Reader {
         read_sim(t, p, s);
         break;
     }
+    read_declared_ranges(t, p, s);
     read_calibration(t, p, s);
     return s;
   }
@@ -880,6 +884,36 @@ class Reader {
     }
   }
 
+  // gyro_range_dps, accel_range_g (0 = not declared) and temp_range_c ([] = not declared).
+  void read_declared_ranges(const toml::table& t, const std::string& p, SensorConfig& s) const {
+    opt_number(t, p, "gyro_range_dps", &s.gyro_range_dps, Bound::kNonNegative);
+    opt_number(t, p, "accel_range_g", &s.accel_range_g, Bound::kNonNegative);
+    const toml::node* n = t.get("temp_range_c");
+    if (!n)
+      return;
+    const std::string k = p + ".temp_range_c";
+    const toml::array* a = n->as_array();
+    if (!a)
+      wrong_type(*n, k, "an array [lo, hi] in °C");
+    if (a->empty())
+      return;
+    if (a->size() != 2)
+      fail(line_of(*n), k, "expected 2 numbers [lo, hi] in °C, got " + std::to_string(a->size()));
+    std::array<double, 2> v{};
+    for (std::size_t i = 0; i < 2; ++i) {
+      const std::string ki = k + "[" + std::to_string(i) + "]";
+      v[i] = number_of((*a)[i], ki);
+      if (v[i] < -60.0 || v[i] > 150.0)
+        fail(line_of((*a)[i]), ki, "must be in [-60, 150] °C, got " + format(v[i]));
+    }
+    if (!(v[0] < v[1])) {
+      fail(line_of(*n), k,
+           "the low end must be below the high end, got [" + format(v[0]) + ", " + format(v[1]) +
+               "]");
+    }
+    s.temp_range_c = std::pair{v[0], v[1]};
+  }
+
   void read_calibration(const toml::table& t, const std::string& p, SensorConfig& s) const {
     const toml::node* n = opt_path(t, p, "calibration", &s.calibration, true);
     if (!n || s.calibration.empty())
@@ -890,12 +924,67 @@ class Reader {
            "sensor " + in_quotes(s.name) +
                ": no such calibration file: " + in_quotes(s.calibration));
     }
+    proto::CalibrationMeta meta;
     try {
-      s.calibration_table = proto::load_calibration_file(s.calibration);
+      s.calibration_table = proto::load_calibration_file(s.calibration, &meta);
     } catch (const std::exception& e) {
       fail(line_of(*n), p + ".calibration",
            "sensor " + in_quotes(s.name) + ": cannot use the calibration file: " + e.what());
     }
+    s.calibration_ranges = meta.ranges;
+    check_calibration_matches(t, line_of(*n), p, s);
+  }
+
+  // The calibration file against what the sensor is declared to be. A check runs only where
+  // both sides state something: a file without "ranges" (or a version-1 file) is accepted for
+  // any declared range, and a file's ranges are accepted for a sensor that declares none. A
+  // single-point table is used at every temperature (and never flags), so it covers any
+  // temp_range_c.
+  void check_calibration_matches(const toml::table& t, std::size_t line, const std::string& p,
+                                 const SensorConfig& s) const {
+    const std::string who =
+        "sensor " + in_quotes(s.name) + ": the calibration file " + in_quotes(s.calibration);
+    const auto line_text = [&](std::string_view key) {
+      const toml::node* k = t.get(key);
+      return k ? " (line " + std::to_string(line_of(*k)) + ")" : std::string();
+    };
+    const auto same = [](double a, double b) {
+      return std::abs(a - b) <= 1e-9 * std::max(std::abs(a), std::abs(b));
+    };
+    if (s.calibration_ranges) {
+      const proto::CalibrationRanges& r = *s.calibration_ranges;
+      if (r.gyro_dps > 0.0 && s.gyro_range_dps > 0.0 && !same(r.gyro_dps, s.gyro_range_dps)) {
+        fail(line, p + ".calibration",
+             who + " was made for a gyroscope range of ±" + format(r.gyro_dps) +
+                 " °/s, the sensor is declared with gyro_range_dps = " + format(s.gyro_range_dps) +
+                 line_text("gyro_range_dps"));
+      }
+      if (r.accel_g > 0.0 && s.accel_range_g > 0.0 && !same(r.accel_g, s.accel_range_g)) {
+        fail(line, p + ".calibration",
+             who + " was made for an accelerometer range of ±" + format(r.accel_g) +
+                 " g, the sensor is declared with accel_range_g = " + format(s.accel_range_g) +
+                 line_text("accel_range_g"));
+      }
+    }
+    const est::CalibrationTable& table = *s.calibration_table;
+    if (!s.temp_range_c || table.points().size() < 2)
+      return;
+    const auto [lo, hi] = *s.temp_range_c;
+    const double min = table.min_temp_c(), max = table.max_temp_c();
+    const bool low = lo<min, high = hi> max;
+    if (!low && !high)
+      return;
+    const std::string low_part = format(lo) + "–" + format(min) + " °C";
+    const std::string high_part = format(max) + "–" + format(hi) + " °C";
+    const std::string missing =
+        low && high ? "both ends, " + low_part + " and " + high_part + ", are missing"
+        : low       ? "the low end, " + low_part + ", is missing"
+                    : "the high end, " + high_part + ", is missing";
+    fail(line, p + ".calibration",
+         who + " does not cover the sensor's temperatures: the table covers " + format(min) + "–" +
+             format(max) + " °C, the sensor is declared for " + format(lo) + "–" + format(hi) +
+             " °C (temp_range_c, line " + std::to_string(line_of(*t.get("temp_range_c"))) +
+             "): " + missing + " (add points there, or narrow temp_range_c)");
   }
 
   // Clashes between sensors.

@@ -9,7 +9,8 @@
 // line naming the file, the line and the key ("gaitd.toml:12: sensor[1].node: ...") rather
 // than later: unknown keys, wrong types, values out of range, keys missing or not used by a
 // sensor's transport, clashes between sensors, calibration and mapping files that do not
-// load, estimator settings that EstimatorSettings::validate() rejects. Relative paths in the
+// load or (calibration) do not match the sensor's declared ranges and temperatures, estimator
+// settings that EstimatorSettings::validate() rejects. Relative paths in the
 // file are relative to the file's folder.
 #pragma once
 
@@ -20,11 +21,13 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "gaitd/estimator/calibration.hpp"
 #include "gaitd/estimator/simulation.hpp"
 #include "gaitd/estimator/stride_estimator.hpp"
+#include "gaitd/proto/calibration_file.hpp"
 #include "gaitd/proto/errors.hpp"
 
 namespace gaitd::daemon {
@@ -81,6 +84,13 @@ struct SensorConfig {
   double rate_hz = 200.0;   // nominal sample rate (the estimator's rate_hz for this sensor), Hz
   std::string calibration;  // calibration file (proto/calibration-file.md), resolved; "" = none
   std::optional<est::CalibrationTable> calibration_table;  // its contents, loaded and checked
+  // The file's "ranges" (version 2), when it states them; checked against the declared ones.
+  std::optional<proto::CalibrationRanges> calibration_ranges;
+  // What the unit is declared to be (0 / absent: not declared). A calibration file that states
+  // other ranges, or whose points (more than one) do not cover temp_range_c, is refused.
+  double gyro_range_dps = 0.0;                             // ± full scale of the gyroscope, °/s
+  double accel_range_g = 0.0;                              // ± full scale of the accelerometer, g
+  std::optional<std::pair<double, double>> temp_range_c;   // operating temperature [lo, hi], °C
   Eigen::Matrix3d mounting = Eigen::Matrix3d::Identity();  // x_B = mounting · x_unit
   bool record = false;                                     // write a raw recording of it
   SimConfig sim;                                           // transport = "sim"

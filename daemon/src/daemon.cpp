@@ -44,6 +44,12 @@ std::string log_safe(std::string_view text) {
 
 constexpr auto kTick = std::chrono::milliseconds(100);  // state checks, flushes
 constexpr auto kStatusEvery = std::chrono::seconds(5);  // systemd STATUS= lines
+// DEVICE for a calibration warning that starts or ends at most this often per sensor (a
+// temperature right at a table's end may cross it back and forth); tick() sends the last one.
+constexpr auto kCalWarningEvery = std::chrono::seconds(1);
+
+// Why the calibration flags a sensor's samples (the state behind DEVICE "cal_warning").
+enum class CalWarning { kNone, kBelow, kAbove, kUnknown };
 
 }  // namespace
 
@@ -64,8 +70,13 @@ struct Daemon::Sensor {
   bool ended = false;
   std::uint64_t samples = 0;
   std::uint64_t next_index = 0;
+  std::string cal_source;  // DeviceInfo::cal_source: "file", "unit_conversion", ...
   std::optional<double> temp_c;
   bool temp_out_of_range_now = false;
+  bool temp_unknown_now = false;
+  CalWarning cal_warning = CalWarning::kNone;       // of the last sample
+  CalWarning cal_warning_sent = CalWarning::kNone;  // in the last DEVICE sent to watchers
+  Clock::time_point cal_warning_sent_at{};
   std::optional<std::string> latest_stride;  // the JSON object, for ?POLL
   std::unique_ptr<Recorder> recorder;
 
@@ -190,6 +201,13 @@ void Daemon::build_sensors() {
     auto sensor = std::make_unique<Sensor>(c, config_.estimator_for(c), table);
     sensor->index = sensors_.size();
     sensor->calibration_file = cal_file;
+    // DeviceInfo::cal_source ("simulated" is set below, with the simulated unit's table).
+    if (c.calibration_table)
+      sensor->cal_source = "file";
+    else if (c.transport == Transport::kReplay && c.format != "candump")
+      sensor->cal_source = "unit_conversion";
+    else
+      sensor->cal_source = "identity";
     Sensor& s = *sensor;
     sensors_.push_back(std::move(sensor));
     const std::size_t si = s.index;
@@ -241,6 +259,7 @@ void Daemon::build_sensors() {
         if (!c.calibration_table) {
           s.calibrator = est::Calibrator(src->unit().counts_table(c.sim.calibration_temps_c));
           s.calibration_file.clear();
+          s.cal_source = "simulated";
         }
         slot.source = std::move(src);
         break;
@@ -364,9 +383,15 @@ void Daemon::start_sensors() {
       slot->source->start();
   }
   for (auto& sp : sensors_) {
+    const est::CalibrationTable& t = sp->calibrator.table();
+    const std::string cal =
+        sp->calibration_file.empty()
+            ? ""
+            : fmt::format(", calibration {} ({} point{}, {:g} to {:g} °C)", sp->calibration_file,
+                          t.points().size(), t.points().size() == 1 ? "" : "s", t.min_temp_c(),
+                          t.max_temp_c());
     spdlog::info("{}: {} ({}), {} Hz{}", sp->cfg.name, to_string(sp->cfg.transport), sp->driver,
-                 sp->cfg.rate_hz,
-                 sp->calibration_file.empty() ? "" : ", calibration " + sp->calibration_file);
+                 sp->cfg.rate_hz, cal);
   }
 }
 
@@ -542,6 +567,15 @@ void Daemon::on_sample(Sensor& s, const est::RawSample& raw) {
     s.recorder->write(raw);
   est::ImuSample cal = s.calibrator.apply(raw);
   s.temp_out_of_range_now = (cal.flags & est::kTempOutOfRange) != 0;
+  s.temp_unknown_now = (cal.flags & est::kTempUnknown) != 0;
+  if (s.temp_out_of_range_now) {
+    s.cal_warning =
+        raw.temp_c < s.calibrator.table().min_temp_c() ? CalWarning::kBelow : CalWarning::kAbove;
+  } else {
+    s.cal_warning = s.temp_unknown_now ? CalWarning::kUnknown : CalWarning::kNone;
+  }
+  if (s.cal_warning != s.cal_warning_sent)
+    send_cal_warning(s, s.last_sample);
   if (!s.cfg.mounting.isIdentity()) {
     cal.omega_b = s.cfg.mounting * cal.omega_b;
     cal.f_b = s.cfg.mounting * cal.f_b;
@@ -706,6 +740,15 @@ void Daemon::update_state(Sensor& s, Clock::time_point now, bool detail_changed)
   if (st != s.state)
     spdlog::info("{}: {} -> {}", s.cfg.name, client::to_string(s.state), client::to_string(st));
   s.state = st;
+  if (s.cal_warning != s.cal_warning_sent) {
+    const client::DeviceInfo d = device_info(s);
+    if (d.cal_warning.empty())
+      spdlog::info("{}: calibration warning over", s.cfg.name);
+    else
+      spdlog::warn("{}: {}", s.cfg.name, d.cal_warning);
+  }
+  s.cal_warning_sent = s.cal_warning;
+  s.cal_warning_sent_at = now;
   const std::string text = client::line(client::device(device_info(s)));
   server_->broadcast(text, Priority::kStream, [this](ClientServer::ClientId id) {
     auto it = clients_.find(id);
@@ -713,10 +756,21 @@ void Daemon::update_state(Sensor& s, Clock::time_point now, bool detail_changed)
   });
 }
 
+// A calibration warning started or ended: DEVICE to the watchers, at most every
+// kCalWarningEvery (tick() retries, so the last state is always sent).
+void Daemon::send_cal_warning(Sensor& s, Clock::time_point now) {
+  if (s.cal_warning_sent_at != Clock::time_point{} &&
+      now - s.cal_warning_sent_at < kCalWarningEvery)
+    return;
+  update_state(s, now, true);
+}
+
 void Daemon::tick() {
   const auto now = Clock::now();
   for (auto& s : sensors_) {
     update_state(*s, now);
+    if (s->cal_warning != s->cal_warning_sent)
+      send_cal_warning(*s, now);
     if (s->recorder)
       s->recorder->flush();
   }
@@ -816,10 +870,18 @@ client::DeviceInfo Daemon::device_info(const Sensor& s) const {
   d.detail = s.detail;
   d.rate_hz = s.cfg.rate_hz;
   d.calibration = s.calibration_file;
+  d.cal_source = s.cal_source;
   d.cal_min_c = s.calibrator.table().min_temp_c();
   d.cal_max_c = s.calibrator.table().max_temp_c();
+  d.cal_points = s.calibrator.table().points().size();
+  if (s.cfg.calibration_ranges && !s.calibration_file.empty()) {
+    d.cal_gyro_range_dps = s.cfg.calibration_ranges->gyro_dps;
+    d.cal_accel_range_g = s.cfg.calibration_ranges->accel_g;
+  }
   d.temp_c = s.temp_c;
   d.temp_out_of_range_now = s.temp_out_of_range_now;
+  d.temp_unknown_now = s.temp_unknown_now;
+  d.cal_warning = client::calibration_warning(d);
   d.aligned = s.estimator.aligned();
   const drivers::SourceCounters sc =
       source_of(s) != nullptr ? source_of(s)->counters() : drivers::SourceCounters{};

@@ -153,6 +153,35 @@ std::string cal_range(const Json& d) {
   return fixed(num(d, "cal_min_c"), 1) + ".." + fixed(num(d, "cal_max_c"), 1);
 }
 
+// "calibration /etc/gaitd/imu42.json (15.0..35.0 C, 3 points, +-2000 dps, +-16 g)" etc. from
+// "cal_source" (protocol 1.2); "" from an older gaitd.
+std::string cal_text(const Json& d) {
+  const std::string source = str(d, "cal_source", "");
+  if (source.empty())
+    return "";
+  std::string range = cal_range(d) + " C";
+  if (const auto n = num(d, "cal_points"))
+    range += ", " + integer(d, "cal_points") + (*n == 1 ? " point" : " points");
+  const auto g_text = [](double x) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%g", x);
+    return std::string(buf);
+  };
+  if (const auto r = num(d, "cal_gyro_range_dps"))
+    range += ", +-" + g_text(*r) + " dps";
+  if (const auto r = num(d, "cal_accel_range_g"))
+    range += ", +-" + g_text(*r) + " g";
+  if (source == "file")
+    return "calibration " + str(d, "calibration", "?") + " (" + range + ")";
+  if (source == "simulated")
+    return "calibration: the simulated unit's table (" + range + ")";
+  if (source == "unit_conversion")
+    return "calibration: unit conversion only (no file)";
+  if (source == "identity")
+    return "calibration: none (the unit sends SI values)";
+  return "calibration: " + source;
+}
+
 std::string temp_cell(const Json& d, const char* out_of_range_key) {
   std::string t = fixed(num(d, "temp_c"), 1);
   if (flag(d, out_of_range_key).value_or(false))
@@ -262,6 +291,8 @@ std::string device_line(const Json& d) {
       t += " (outside the calibration, " + cal_range(d) + " C)";
     parts.push_back(t);
   }
+  if (const std::string cal = cal_text(d); !cal.empty())
+    parts.push_back(cal);
   if (!parts.empty()) {
     out += " (";
     for (std::size_t i = 0; i < parts.size(); ++i)
@@ -270,6 +301,8 @@ std::string device_line(const Json& d) {
   }
   if (d.contains("detail"))
     out += " - " + str(d, "detail");
+  if (d.contains("cal_warning"))
+    out += " - WARNING: " + str(d, "cal_warning");
   return out + "\n";
 }
 
@@ -336,8 +369,16 @@ std::string status_text(const Json& s, const FormatOptions& opt) {
       "saturated",     "non_finite",      "time_backwards", "time_jumps",     "temp_out_of_range",
       "temp_unknown",  "missing_channel", "too_long",       "ignored_motions"};
   std::vector<std::vector<std::string>> rows;
+  std::string cal_lines;  // each sensor's calibration, and its warning (protocol 1.2)
   if (s.contains("devices") && s["devices"].is_array())
     for (const Json& d : s["devices"]) {
+      if (const std::string cal = cal_text(d); !cal.empty())
+        cal_lines += str(d, "device") + ": " + cal + "\n";
+      if (d.contains("cal_warning")) {
+        cal_lines += str(d, "device") + ": WARNING: " + str(d, "cal_warning") + " (" +
+                     integer(d, "temp_out_of_range") + " samples out of range, " +
+                     integer(d, "temp_unknown") + " without temperature)\n";
+      }
       std::string issues;
       for (const char* k : kIssues)
         if (const std::uint64_t n = count(d, k); n > 0)
@@ -350,9 +391,11 @@ std::string status_text(const Json& s, const FormatOptions& opt) {
     }
   if (rows.empty())
     return out + "no devices configured\n";
-  return out + table({"DEVICE", "STATE", "TEMP_C", "CAL_C", "FRAMES", "SAMPLES", "STRIDES",
-                      "INVALID", "COUNTERS"},
-                     rows, {false, false, true, true, true, true, true, true, false});
+  return out +
+         table({"DEVICE", "STATE", "TEMP_C", "CAL_C", "FRAMES", "SAMPLES", "STRIDES", "INVALID",
+                "COUNTERS"},
+               rows, {false, false, true, true, true, true, true, true, false}) +
+         (cal_lines.empty() ? "" : "\n" + cal_lines);
 }
 
 std::string strides_text(const Json& reply, const FormatOptions& opt) {

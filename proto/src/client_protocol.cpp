@@ -23,6 +23,7 @@ constexpr int kLengthDecimals = 6;
 constexpr int kAngleDecimals = 4;
 constexpr int kUnitDecimals = 9;
 constexpr int kTempDecimals = 2;    // 0.01 deg C
+constexpr int kRangeDecimals = 3;   // full-scale ranges, deg/s and g
 constexpr int kRateDecimals = 3;    // 1 mHz
 constexpr int kUptimeDecimals = 3;  // 1 ms
 
@@ -49,6 +50,22 @@ void put_number(Json& j, const char* key, double x, int decimals) {
 void put_string(Json& j, const char* key, const std::string& s) {
   if (!s.empty())
     j[key] = s;
+}
+
+// A full-scale range, left out when not stated (0).
+void put_range(Json& j, const char* key, double x) {
+  if (x > 0.0)
+    put_number(j, key, x, kRangeDecimals);
+}
+
+// "15.0" / "-5.5" / "37.25": a table end, as few decimals as it needs (at most 2).
+std::string temp_words(double c) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.2f", rounded(c, kTempDecimals));
+  std::string s = buf;
+  while (s.size() > 1 && s.back() == '0' && s[s.size() - 2] != '.')
+    s.pop_back();
+  return s;
 }
 
 void put_counters(Json& j, const DeviceCounters& c, bool all) {
@@ -592,6 +609,19 @@ void add_stride_fields(Json& j, const est::StrideResult& s) {
     j["reason"] = est::stride_reason_string(s.reasons);
 }
 
+std::string calibration_warning(const DeviceInfo& info) {
+  const std::string table = "the calibration table (" + temp_words(info.cal_min_c) + " to " +
+                            temp_words(info.cal_max_c) + " °C)";
+  if (info.temp_out_of_range_now) {
+    const bool below = info.temp_c && *info.temp_c < info.cal_min_c;
+    return std::string("temperature ") + (below ? "below " : "above ") + table +
+           ": calibrated at its " + (below ? "low" : "high") + " end, strides invalid";
+  }
+  if (info.temp_unknown_now)
+    return "no temperature from the sensor: " + table + " used at 25 °C, strides invalid";
+  return {};
+}
+
 Json version(std::string_view release) {
   Json j;
   j["class"] = "VERSION";
@@ -652,11 +682,16 @@ Json device(const DeviceInfo& info) {
   put_string(j, "detail", info.detail);
   put_number(j, "rate", info.rate_hz, kRateDecimals);
   put_string(j, "calibration", info.calibration);
+  put_string(j, "cal_source", info.cal_source);
   put_number(j, "cal_min_c", info.cal_min_c, kTempDecimals);
   put_number(j, "cal_max_c", info.cal_max_c, kTempDecimals);
+  j["cal_points"] = info.cal_points;
+  put_range(j, "cal_gyro_range_dps", info.cal_gyro_range_dps);
+  put_range(j, "cal_accel_range_g", info.cal_accel_range_g);
   if (info.temp_c)
     put_number(j, "temp_c", *info.temp_c, kTempDecimals);
   j["temp_out_of_range"] = info.temp_out_of_range_now;
+  put_string(j, "cal_warning", info.cal_warning);
   j["aligned"] = info.aligned;
   put_counters(j, info.counters, false);
   return j;
@@ -684,6 +719,12 @@ Json status(const StatusInfo& info) {
     put_number(e, "cal_min_c", d.cal_min_c, kTempDecimals);
     put_number(e, "cal_max_c", d.cal_max_c, kTempDecimals);
     e["temp_out_of_range_now"] = d.temp_out_of_range_now;
+    put_string(e, "calibration", d.calibration);
+    put_string(e, "cal_source", d.cal_source);
+    e["cal_points"] = d.cal_points;
+    put_range(e, "cal_gyro_range_dps", d.cal_gyro_range_dps);
+    put_range(e, "cal_accel_range_g", d.cal_accel_range_g);
+    put_string(e, "cal_warning", d.cal_warning);
     list.push_back(std::move(e));
   }
   Json j;

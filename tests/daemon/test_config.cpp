@@ -7,8 +7,10 @@
 
 #include <cmath>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "gaitd/estimator/quaternion.hpp"
 #include "gaitd/proto/calibration_file.hpp"
@@ -154,6 +156,10 @@ void expect_feet(const Config& c) {
     EXPECT_EQ(s.rate_hz, d.rate_hz);
     EXPECT_EQ(s.calibration, "");
     EXPECT_FALSE(s.calibration_table.has_value());
+    EXPECT_FALSE(s.calibration_ranges.has_value());
+    EXPECT_EQ(s.gyro_range_dps, 0.0);
+    EXPECT_EQ(s.accel_range_g, 0.0);
+    EXPECT_FALSE(s.temp_range_c.has_value());
     EXPECT_TRUE(s.mounting.isApprox(Eigen::Matrix3d::Identity(), 1e-12));
     EXPECT_FALSE(s.record);
   }
@@ -184,7 +190,7 @@ TEST_F(ConfigTest, ExampleDefaultsUncommentedAreTheDefaults) {
     }
     uncommented += line + "\n";
   }
-  EXPECT_EQ(n, 13 + 28 + 3 + 5 + 6);  // [daemon], [estimator], its two tables, left_foot
+  EXPECT_EQ(n, 13 + 28 + 3 + 5 + 9);  // [daemon], [estimator], its two tables, left_foot
   const Config c = parse(uncommented);
   expect_default_daemon(c);
   expect_default_estimator(c.estimator, 1e-5);  // deg/s written with 6 digits
@@ -685,6 +691,125 @@ TEST_F(ConfigTest, CalibrationFileMissingOrBad) {
       6, {"sensor[0].gyro_unit: not used with calibration"});
   expect_error(s + "calibration = \"good.json\"\n[sensor.sim]\ncalibration_temps_c = [20, 30]\n", 6,
                {"sensor[0].sim.calibration_temps_c: not used with calibration"});
+}
+
+// A calibration file with points at `temps` (identity scales), and ranges when given.
+void write_calibration(const fs::path& path, std::initializer_list<double> temps,
+                       std::optional<proto::CalibrationRanges> ranges = {}) {
+  std::vector<est::CalibrationPoint> points;
+  for (double t : temps) {
+    est::CalibrationPoint pt;
+    pt.temp_c = t;
+    points.push_back(pt);
+  }
+  est::CalibrationTable table;
+  ASSERT_EQ(table.set_points(points), "");
+  proto::CalibrationMeta meta;
+  meta.ranges = ranges;
+  fs::create_directories(path.parent_path());
+  proto::save_calibration_file(path, table, meta);
+}
+
+TEST_F(ConfigTest, DeclaredRangesAndTemperatures) {
+  write_calibration(dir_ / "cal.json", {5.0, 25.0, 45.0}, proto::CalibrationRanges{2000.0, 16.0});
+  const Config c = parse(std::string(kSimSensor) +
+                         "gyro_range_dps = 2000\naccel_range_g = 16.0\n"
+                         "temp_range_c = [10, 40.5]\ncalibration = \"cal.json\"\n");
+  const SensorConfig& s = c.sensors[0];
+  EXPECT_EQ(s.gyro_range_dps, 2000.0);
+  EXPECT_EQ(s.accel_range_g, 16.0);
+  ASSERT_TRUE(s.temp_range_c.has_value());
+  EXPECT_EQ(s.temp_range_c->first, 10.0);
+  EXPECT_EQ(s.temp_range_c->second, 40.5);
+  ASSERT_TRUE(s.calibration_ranges.has_value());
+  EXPECT_EQ(s.calibration_ranges->gyro_dps, 2000.0);
+  EXPECT_EQ(s.calibration_ranges->accel_g, 16.0);
+
+  // 0 and [] are "not declared" (the example's commented defaults); any transport has them.
+  const Config d =
+      parse(std::string(kSimSensor) + "gyro_range_dps = 0\naccel_range_g = 0\ntemp_range_c = []\n");
+  EXPECT_EQ(d.sensors[0].gyro_range_dps, 0.0);
+  EXPECT_FALSE(d.sensors[0].temp_range_c.has_value());
+  EXPECT_EQ(parse("[[sensor]]\nname = \"u\"\ntransport = \"uart\"\ndevice = \"/dev/ttyS0\"\n"
+                  "protocol = \"xbus\"\ngyro_range_dps = 450\ntemp_range_c = [-40, 85]\n")
+                .sensors[0]
+                .gyro_range_dps,
+            450.0);
+}
+
+TEST_F(ConfigTest, DeclaredRangesWrongValues) {
+  const std::string s = kSimSensor;  // lines 1-3
+  expect_error(s + "gyro_range_dps = -250\n", 4,
+               {"sensor[0].gyro_range_dps: must be >= 0, got -250"});
+  expect_error(s + "accel_range_g = \"16g\"\n", 4,
+               {"sensor[0].accel_range_g: expected a number, got a string"});
+  expect_error(s + "temp_range_c = 25\n", 4,
+               {"sensor[0].temp_range_c: expected an array [lo, hi] in °C, got an integer"});
+  expect_error(s + "temp_range_c = [10]\n", 4,
+               {"sensor[0].temp_range_c: expected 2 numbers [lo, hi] in °C, got 1"});
+  expect_error(s + "temp_range_c = [10, 200]\n", 4,
+               {"sensor[0].temp_range_c[1]: must be in [-60, 150] °C, got 200"});
+  expect_error(s + "temp_range_c = [10, \"hot\"]\n", 4,
+               {"sensor[0].temp_range_c[1]: expected a number, got a string"});
+  expect_error(s + "temp_range_c = [35, 10]\n", 4,
+               {"sensor[0].temp_range_c: the low end must be below the high end, got [35, 10]"});
+  expect_error(s + "temp_range_cc = [10, 35]\n", 4,
+               {"sensor[0].temp_range_cc: unknown key (did you mean \"temp_range_c\"?)"});
+}
+
+// gaitd refuses a calibration file that does not fit the sensor's declared ranges, naming the
+// calibration key's line, the file and the declared key.
+TEST_F(ConfigTest, CalibrationFileThatDoesNotMatchTheSensor) {
+  const std::string s = kSimSensor;  // lines 1-3
+  const std::string file = (dir_ / "cal.json").string();
+  write_calibration(dir_ / "cal.json", {15.0, 25.0, 35.0}, proto::CalibrationRanges{2000.0, 16.0});
+  expect_error(s + "gyro_range_dps = 500\ncalibration = \"cal.json\"\n", 5,
+               {"sensor[0].calibration: sensor \"a\": the calibration file \"" + file +
+                "\" was made for a gyroscope range of ±2000 °/s, the sensor is declared with "
+                "gyro_range_dps = 500 (line 4)"});
+  expect_error(s + "calibration = \"cal.json\"\naccel_range_g = 8\n", 4,
+               {"sensor[0].calibration: sensor \"a\": the calibration file \"" + file +
+                "\" was made for an accelerometer range of ±16 g, the sensor is declared with "
+                "accel_range_g = 8 (line 5)"});
+  expect_error(s + "temp_range_c = [10, 35]\ncalibration = \"cal.json\"\n", 5,
+               {"sensor[0].calibration: sensor \"a\": the calibration file \"" + file +
+                "\" does not cover the sensor's temperatures: the table covers 15–35 °C, the "
+                "sensor is declared for 10–35 °C (temp_range_c, line 4): the low end, 10–15 °C, "
+                "is missing (add points there, or narrow temp_range_c)"});
+  expect_error(s + "temp_range_c = [15, 40]\ncalibration = \"cal.json\"\n", 5,
+               {"the table covers 15–35 °C, the sensor is declared for 15–40 °C",
+                ": the high end, 35–40 °C, is missing"});
+  expect_error(
+      s + "temp_range_c = [-20, 60]\ncalibration = \"cal.json\"\n", 5,
+      {"the sensor is declared for -20–60 °C", ": both ends, -20–15 °C and 35–60 °C, are missing"});
+  // gaitd --check reads the file through load_config: the same refusal.
+  write_text(dir_ / "gaitd.toml", s + "temp_range_c = [10, 35]\ncalibration = \"cal.json\"\n");
+  EXPECT_THROW(load_config(dir_ / "gaitd.toml"), ConfigError);
+}
+
+// Where only one side states something, there is nothing to compare: accepted.
+TEST_F(ConfigTest, CalibrationChecksNeedBothSides) {
+  const std::string s = kSimSensor;
+  // The file states ranges, the sensor declares none: accepted, the file's ranges kept.
+  write_calibration(dir_ / "ranges.json", {15.0, 35.0}, proto::CalibrationRanges{2000.0, 0.0});
+  const Config a = parse(s + "calibration = \"ranges.json\"\n");
+  ASSERT_TRUE(a.sensors[0].calibration_ranges.has_value());
+  EXPECT_EQ(a.sensors[0].calibration_ranges->gyro_dps, 2000.0);
+  // The file states a gyro range only: any declared accelerometer range is accepted.
+  EXPECT_NO_THROW(
+      parse(s + "gyro_range_dps = 2000.0\naccel_range_g = 4\ncalibration = \"ranges.json\"\n"));
+  // A version-1 file (no ranges): any declared range is accepted.
+  write_calibration(dir_ / "v1.json", {15.0, 35.0});
+  EXPECT_NE(read_text(dir_ / "v1.json").find("\"version\": 1,"), std::string::npos);
+  const Config b = parse(s + "gyro_range_dps = 250\ncalibration = \"v1.json\"\n");
+  EXPECT_FALSE(b.sensors[0].calibration_ranges.has_value());
+  // A single point is used at every temperature: it covers any temp_range_c.
+  write_calibration(dir_ / "one.json", {25.0});
+  EXPECT_NO_THROW(parse(s + "temp_range_c = [-40, 85]\ncalibration = \"one.json\"\n"));
+  // No calibration file: nothing to check.
+  EXPECT_NO_THROW(parse(s + "gyro_range_dps = 250\ntemp_range_c = [-40, 85]\n"));
+  // The table's ends exactly: covered.
+  EXPECT_NO_THROW(parse(s + "temp_range_c = [15, 35]\ncalibration = \"ranges.json\"\n"));
 }
 
 TEST_F(ConfigTest, MappingFileThatDoesNotLoad) {

@@ -211,7 +211,7 @@ TEST(GaitctlFormat, StridesAndPoll) {
 }
 
 TEST(GaitctlFormat, VersionWatchDuration) {
-  EXPECT_EQ(version_text(client::version("0.4.0")), "gaitd 0.4.0, protocol 1.1\n");
+  EXPECT_EQ(version_text(client::version("0.4.0")), "gaitd 0.4.0, protocol 1.2\n");
   client::WatchState w;
   w.enable = true;
   EXPECT_EQ(watch_text(client::watch(w)), "# watching strides on all devices\n");
@@ -232,7 +232,7 @@ TEST(GaitctlWatchPrinter, CountsDataObjectsOnly) {
   client::WatchState w;
   w.enable = true;
   Step s = p.feed(text(client::version("0.4.0")));
-  EXPECT_EQ(s.out, "# gaitd 0.4.0, protocol 1.1\n");
+  EXPECT_EQ(s.out, "# gaitd 0.4.0, protocol 1.2\n");
   EXPECT_FALSE(s.exit_code);
   s = p.feed(text(client::devices({a_device()})));
   EXPECT_EQ(s.out.rfind("DEVICE left_foot: streaming", 0), 0u);
@@ -285,7 +285,7 @@ TEST(GaitctlWatchPrinter, JsonShutdownErrorAndVersionMismatch) {
   v2["proto_minor"] = 0;
   const Step old = t.feed(text(v2));
   EXPECT_EQ(old.exit_code, 1);
-  EXPECT_EQ(old.err, "gaitctl: gaitd speaks protocol 2.0, this gaitctl speaks 1.1\n");
+  EXPECT_EQ(old.err, "gaitctl: gaitd speaks protocol 2.0, this gaitctl speaks 1.2\n");
 }
 
 TEST(GaitctlReplyPrinter, WaitsForItsReply) {

@@ -2,9 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 #include <string>
+#include <vector>
 
 #include "gaitd/estimator/quaternion.hpp"
 
@@ -366,7 +368,7 @@ TEST(ClientWatch, ApplyWatch) {
 
 TEST(ClientEncode, VersionWatchErrorDroppedShutdown) {
   EXPECT_EQ(line(version("0.4.0")),
-            R"({"class":"VERSION","release":"0.4.0","proto_major":1,"proto_minor":1})"
+            R"({"class":"VERSION","release":"0.4.0","proto_major":1,"proto_minor":2})"
             "\n");
   WatchState w;
   EXPECT_EQ(line(watch(w)),
@@ -518,6 +520,85 @@ TEST(ClientEncode, DeviceAndDevicesLeaveOutEmptyFields) {
   ASSERT_EQ(list["devices"].size(), 2u);
   EXPECT_EQ(list["devices"][1]["class"], "DEVICE");
   EXPECT_EQ(reparse(devices({}))["devices"], nlohmann::json::array());
+}
+
+// Protocol 1.2: where the table comes from, its points, the file's ranges and the warning.
+TEST(ClientEncode, DeviceCalibrationFields) {
+  DeviceInfo d = a_device();
+  nlohmann::json p = reparse(device(d));
+  EXPECT_EQ(p["cal_points"], 1);
+  for (const char* absent :
+       {"cal_source", "cal_gyro_range_dps", "cal_accel_range_g", "cal_warning"})
+    EXPECT_FALSE(p.contains(absent)) << absent;
+
+  d.calibration = "/etc/gaitd/imu42.json";
+  d.cal_source = "file";
+  d.cal_points = 3;
+  d.cal_gyro_range_dps = 2000;
+  d.cal_accel_range_g = 1.0 / 3.0;
+  d.temp_c = 36.5;
+  d.temp_out_of_range_now = true;
+  d.cal_warning = calibration_warning(d);
+  const Json j = device(d);
+  p = reparse(j);
+  EXPECT_EQ(p["cal_source"], "file");
+  EXPECT_EQ(p["cal_points"], 3);
+  EXPECT_EQ(p["cal_gyro_range_dps"], 2000.0);
+  EXPECT_EQ(p["cal_accel_range_g"], 0.333);
+  EXPECT_EQ(p["cal_warning"],
+            "temperature above the calibration table (15.0 to 35.0 °C): calibrated at its high "
+            "end, strides invalid");
+  EXPECT_FALSE(has_null(p));
+  // The order: the calibration fields together, the warning after temp_out_of_range.
+  std::vector<std::string> keys;
+  for (const auto& [k, v] : j.items())
+    keys.push_back(k);
+  const auto at = [&](const char* k) {
+    return std::find(keys.begin(), keys.end(), k) - keys.begin();
+  };
+  EXPECT_EQ(at("cal_source"), at("calibration") + 1);
+  EXPECT_EQ(at("cal_warning"), at("temp_out_of_range") + 1);
+  EXPECT_LT(at("cal_warning"), at("aligned"));
+
+  // STATUS carries the file, the source and the warning too.
+  StatusInfo s;
+  s.devices = {d};
+  const auto e = reparse(status(s))["devices"][0];
+  EXPECT_EQ(e["calibration"], "/etc/gaitd/imu42.json");
+  EXPECT_EQ(e["cal_source"], "file");
+  EXPECT_EQ(e["cal_warning"], p["cal_warning"]);
+  EXPECT_EQ(e["cal_points"], 3);
+  EXPECT_EQ(e["cal_gyro_range_dps"], 2000.0);
+  EXPECT_EQ(e["cal_accel_range_g"], 0.333);
+  EXPECT_EQ(e["temp_out_of_range_now"], true);
+  s.devices = {a_device()};
+  const auto plain = reparse(status(s))["devices"][0];
+  for (const char* absent :
+       {"calibration", "cal_source", "cal_warning", "cal_gyro_range_dps", "cal_accel_range_g"})
+    EXPECT_FALSE(plain.contains(absent)) << absent;
+  EXPECT_EQ(plain["cal_points"], 1);
+}
+
+TEST(ClientEncode, CalibrationWarningWords) {
+  DeviceInfo d = a_device();
+  d.cal_min_c = -5.5;
+  d.cal_max_c = 37.25;
+  EXPECT_EQ(calibration_warning(d), "");
+  d.temp_c = -10;
+  d.temp_out_of_range_now = true;
+  EXPECT_EQ(calibration_warning(d),
+            "temperature below the calibration table (-5.5 to 37.25 °C): calibrated at its low "
+            "end, strides invalid");
+  d.temp_c = 40;  // only the state counts, not the temperature itself
+  const std::string above = calibration_warning(d);
+  d.temp_c = 45;
+  EXPECT_EQ(calibration_warning(d), above);
+  EXPECT_NE(above.find("temperature above"), std::string::npos);
+  d.temp_out_of_range_now = false;
+  d.temp_unknown_now = true;
+  EXPECT_EQ(calibration_warning(d),
+            "no temperature from the sensor: the calibration table (-5.5 to 37.25 °C) used at "
+            "25 °C, strides invalid");
 }
 
 TEST(ClientEncode, DeviceStateNames) {

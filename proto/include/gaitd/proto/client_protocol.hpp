@@ -25,7 +25,9 @@ using Json = nlohmann::ordered_json;
 
 // minor: compatible additions (new objects, new fields, new optional keys); major: breaking.
 inline constexpr int kProtoMajor = 1;
-inline constexpr int kProtoMinor = 1;                  // 1.1: DROPPED "att"; idle clients closed
+// 1.1: DROPPED "att"; idle clients closed. 1.2: DEVICE and STATUS "cal_source", "cal_warning"
+// (and DEVICE "cal_points", the calibration file's ranges; STATUS "calibration").
+inline constexpr int kProtoMinor = 2;
 inline constexpr std::size_t kMaxRequestBytes = 4096;  // one request line, without "\n"
 inline constexpr std::uint64_t kDefaultStridesLimit = 100;
 inline constexpr std::uint64_t kMaxStridesLimit = 1000;
@@ -122,12 +124,22 @@ struct DeviceInfo {
   std::string path;       // "can0", "/dev/ttyUSB0", a file
   std::string driver;     // "native CAN v1 node 0" etc.
   DeviceState state = DeviceState::kReconnecting;
-  std::string detail;                     // last link message; "" = left out
-  double rate_hz = 0;                     // nominal sample rate, Hz
-  std::string calibration;                // calibration file; "" = left out
+  std::string detail;       // last link message; "" = left out
+  double rate_hz = 0;       // nominal sample rate, Hz
+  std::string calibration;  // calibration file; "" = left out
+  // Where the table comes from (1.2): "file", "unit_conversion" (a replayed CSV's units),
+  // "simulated" (the simulated unit's true table), "identity" (the unit sends SI values);
+  // "" = left out.
+  std::string cal_source;
   double cal_min_c = 25, cal_max_c = 25;  // temperature range of the calibration table, deg C
-  std::optional<double> temp_c;           // last sensor temperature, deg C
-  bool temp_out_of_range_now = false;     // the last temperature is outside the table
+  std::size_t cal_points = 1;             // temperature points in the table (1.2)
+  // The ranges the calibration file says it was made for (1.2), ± full scale; 0 = left out.
+  double cal_gyro_range_dps = 0, cal_accel_range_g = 0;
+  std::optional<double> temp_c;        // last sensor temperature, deg C
+  bool temp_out_of_range_now = false;  // the last temperature is outside the table
+  bool temp_unknown_now = false;       // the last sample had no temperature (table of > 1 point)
+  // While the calibration flags the samples (1.2): calibration_warning(*this); "" = none.
+  std::string cal_warning;
   bool aligned = false;
   DeviceCounters counters;
 };
@@ -142,6 +154,12 @@ struct StatusInfo {
   std::uint64_t strides_stored = 0;
   std::vector<DeviceInfo> devices;
 };
+
+// The warning for a sensor whose last sample the calibration flagged: its temperature outside
+// the table (temp_out_of_range_now; "below" or "above" from temp_c) or unknown
+// (temp_unknown_now); "" when neither. The words depend only on the state and the table, not
+// on the temperature, so that a change of the words is a change of the state.
+std::string calibration_warning(const DeviceInfo& info);
 
 // ---- Encoders (every object has "class" first) -------------------------------------------
 
