@@ -585,12 +585,11 @@ void StrideEstimator::end_interval(std::size_t onset) {
   // Eqs. (8, 9): q^u_k = q^i_k ⊗ q_k, q^i_k = SLERP from [1,0,0,0] to q^e at ρ_k. The paper's
   // ρ_k = k/M assumes a uniform rate; ρ_k = (t_k - t_0)/(t_M - t_0) is the same then and
   // stays right when samples are unevenly spaced.
-  qu_.resize(m + 1);
-  //
   // Eq. (5): gravity-compensated acceleration in R; eq. (6) by the trapezoidal rule, with
   // null velocity imposed at both ends by removing the linear drift of the velocity. One
   // pass computes q^u_k, a_k and the velocity before its drift is removed.
   const Eigen::Vector3d g_r(0.0, 0.0, s_.gravity_mps2);
+  qu_.resize(m + 1);
   rho_.resize(m + 1);
   v_.resize(m + 1);
   p_.resize(m + 1);
