@@ -21,6 +21,7 @@
 
 #include "gaitd/estimator/simulation.hpp"
 #include "gaitd/proto/calibration_file.hpp"
+#include "tool_test.hpp"
 
 namespace {
 
@@ -30,55 +31,21 @@ using ::testing::HasSubstr;
 
 constexpr double kVoltsPerCount = 1e-4;  // drivers::kVoltsPerCount: the simulated ADC step
 
-struct Result {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
+using Result = gaitd::test::ToolResult;
+using gaitd::test::lines_of;
+using gaitd::test::slurp;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-std::vector<std::string> lines_of(const std::string& text) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  for (std::string l; std::getline(in, l);)
-    out.push_back(l);
-  return out;
-}
-
-class GaitdCalibrate : public ::testing::Test {
+class GaitdCalibrate : public gaitd::test::ToolTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("gaitd_calibrate_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
+  GaitdCalibrate() : ToolTest("gaitd_calibrate") {}
 
-  fs::path file(const std::string& name) const { return dir_ / name; }
   std::string q(const std::string& name) const { return "'" + file(name).string() + "'"; }
 
   Result run(const char* exe, const std::string& args) const {
-    const fs::path out = file("stdout.txt"), err = file("stderr.txt");
-    const std::string cmd = std::string("cd '") + dir_.string() + "' && '" + exe + "' " + args +
-                            " >'" + out.string() + "' 2>'" + err.string() + "'";
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
+    return run_shell(std::string("cd '") + dir_.string() + "' && '" + exe + "' " + args);
   }
   Result calibrate(const std::string& args) const { return run(GAITD_CALIBRATE_EXE, args); }
   Result offline(const std::string& args) const { return run(GAITD_OFFLINE_EXE, args); }
-
-  fs::path dir_;
 };
 
 constexpr const char* kRotations = "--rotation z:360 --rotation x:360 --rotation y:360";

@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "gaitd/estimator/simulation.hpp"
+#include "tool_test.hpp"
 
 namespace {
 
@@ -23,38 +24,13 @@ namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 using ::testing::StartsWith;
 
-struct Result {
-  int exit_code = -1;
-  std::string out;
-  std::string err;
-};
+using Result = gaitd::test::ToolResult;
+using gaitd::test::lines_of;
+using gaitd::test::slurp;
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-std::vector<std::string> lines_of(const std::string& text) {
-  std::vector<std::string> out;
-  std::istringstream in(text);
-  for (std::string l; std::getline(in, l);)
-    out.push_back(l);
-  return out;
-}
-
-class GaitdOffline : public ::testing::Test {
+class GaitdOffline : public gaitd::test::ToolTest {
  protected:
-  void SetUp() override {
-    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-    dir_ = fs::temp_directory_path() /
-           ("gaitd_offline_" + std::string(info->name()) + "_" + std::to_string(::getpid()));
-    fs::create_directories(dir_);
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-
-  fs::path file(const std::string& name) const { return dir_ / name; }
+  GaitdOffline() : ToolTest("gaitd_offline") {}
 
   fs::path write(const std::string& name, const std::string& text) const {
     std::ofstream(file(name), std::ios::binary) << text;
@@ -63,22 +39,13 @@ class GaitdOffline : public ::testing::Test {
 
   // Runs gaitd-offline with args (a shell word list), capturing stdout and stderr.
   Result run(const std::string& args, const std::string& stdin_from = "") const {
-    const fs::path out = file("stdout.txt"), err = file("stderr.txt");
-    std::string cmd = std::string("'") + GAITD_OFFLINE_EXE + "' " + args + " >'" + out.string() +
-                      "' 2>'" + err.string() + "'";
+    std::string cmd = std::string("'") + GAITD_OFFLINE_EXE + "' " + args;
     if (!stdin_from.empty())
       cmd += " <'" + stdin_from + "'";
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = slurp(out);
-    r.err = slurp(err);
-    return r;
+    return run_shell(cmd);
   }
 
   std::string quoted(const fs::path& p) const { return "'" + p.string() + "'"; }
-
-  fs::path dir_;
 };
 
 std::vector<nlohmann::json> strides_of(const std::string& jsonl) {
