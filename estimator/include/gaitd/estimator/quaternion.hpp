@@ -211,10 +211,8 @@ class SlerpFromIdentity {
       qe = -qe;
     const double s = qe.e.norm();
     omega_ = std::atan2(s, qe.q0);
-    e_ = qe.e / sinc(omega_);  // = Ω u (with Ω → 0: e^e)
-    if (s > 0.0 && !(std::abs(qe.q0 * qe.q0 + s * s - 1.0) < 1e-8)) {
-      e_ = qe.e / s * omega_;  // not a unit quaternion: its rotation, at unit length
-    }
+    // Ω u = e^e Ω / |e^e| (Ω / |e^e| → 1 as Ω → 0); also right for a q^e not of unit length.
+    e_ = s > 0.0 ? Eigen::Vector3d(qe.e * (omega_ / s)) : qe.e;
   }
   Quaternion at(double rho) const {
     const double x = rho * omega_;
