@@ -14,8 +14,11 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <fcntl.h>
 #include <poll.h>
+#include <sys/epoll.h>
 #include <sys/socket.h>
+#include <termios.h>
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <atomic>
@@ -26,12 +29,14 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <unordered_map>
 #include <vector>
@@ -70,6 +75,7 @@ struct Options {
   bool check = false;
   bool keep = false;
   std::size_t fault_skip = 0;  // > 0: unit 0's every Nth frame is not written (tests --check)
+  bool io_floor = false;       // then the same frames again, to a bare reader (the I/O floor)
 };
 
 class Failure : public std::runtime_error {
@@ -260,6 +266,7 @@ struct SendResult {
   std::uint64_t frames = 0, frames_measured = 0;
   std::int64_t t0 = 0, t_warm = 0, t_end = 0;
   CpuTimes cpu_warm, cpu_end;
+  long wakes_warm = -1, wakes_end = -1;  // the reader's voluntary context switches (main thread)
   double self_cpu_warm = 0.0, self_cpu_end = 0.0;  // this tool, s
   std::int64_t max_late_ns = 0;
   std::uint64_t late_1ms = 0;  // frames written more than 1 ms after their due time
@@ -309,6 +316,7 @@ void send_all(const std::vector<SensorWalk>& walks, std::vector<std::unique_ptr<
       }
       if (k == warm_k && i == 0) {  // the measured interval starts here
         r.cpu_warm = read_cpu(gaitd);
+        r.wakes_warm = status_kb(gaitd, "voluntary_ctxt_switches");
         r.self_cpu_warm = self_cpu_s();
         r.t_warm = mono_ns();
         now = r.t_warm;
@@ -333,7 +341,123 @@ void send_all(const std::vector<SensorWalk>& walks, std::vector<std::unique_ptr<
   }
   r.t_end = mono_ns();
   r.cpu_end = read_cpu(gaitd);
+  r.wakes_end = status_kb(gaitd, "voluntary_ctxt_switches");
   r.self_cpu_end = self_cpu_s();
+}
+
+// ---- the I/O floor ----------------------------------------------------------------------
+// What any reader pays on this host to take these frames as they arrive: a child process
+// that opens the same pseudo-terminals and does, per wake-up, what gaitd's loop does at the
+// least (epoll_wait, then one read() per ready terminal) and nothing else. It is run with the
+// same frames at the same pacing after gaitd has stopped, so gaitd's CPU share has a floor
+// measured on the same machine in the same run.
+
+volatile sig_atomic_t g_floor_stop = 0;
+extern "C" void on_floor_signal(int) {
+  g_floor_stop = 1;
+}
+
+// `gaitd-load --io-floor-reader DEVICE...`: prints "ready" once every device is open, and
+// "bytes N reads R" on SIGTERM.
+int io_floor_reader(int argc, char** argv) {
+  struct sigaction sa {};
+  sa.sa_handler = on_floor_signal;
+  sigaction(SIGTERM, &sa, nullptr);
+  const int ep = ::epoll_create1(EPOLL_CLOEXEC);
+  if (ep < 0) {
+    std::perror("gaitd-load --io-floor-reader: epoll_create1");
+    return 2;
+  }
+  std::vector<int> fds;
+  for (int i = 2; i < argc; ++i) {
+    const int fd = ::open(argv[i], O_RDWR | O_NOCTTY | O_NONBLOCK | O_CLOEXEC);
+    termios t{};
+    if (fd < 0 || ::tcgetattr(fd, &t) != 0) {
+      std::fprintf(stderr, "gaitd-load --io-floor-reader: %s: %s\n", argv[i], std::strerror(errno));
+      return 2;
+    }
+    ::cfmakeraw(&t);  // as gaitd's serial port: raw, 8N1
+    ::tcsetattr(fd, TCSANOW, &t);
+    epoll_event ev{};
+    ev.events = EPOLLIN;
+    ev.data.fd = fd;
+    ::epoll_ctl(ep, EPOLL_CTL_ADD, fd, &ev);
+    fds.push_back(fd);
+  }
+  std::printf("ready\n");
+  std::fflush(stdout);
+  std::uint64_t bytes = 0, reads = 0;
+  std::vector<std::uint8_t> buf(4096);
+  epoll_event evs[64];
+  while (!g_floor_stop) {
+    const int n = ::epoll_wait(ep, evs, 64, -1);
+    for (int i = 0; i < n; ++i) {
+      const ssize_t r = ::read(evs[i].data.fd, buf.data(), buf.size());
+      if (r > 0) {
+        bytes += static_cast<std::uint64_t>(r);
+        ++reads;
+      }
+    }
+  }
+  std::printf("bytes %llu reads %llu\n", static_cast<unsigned long long>(bytes),
+              static_cast<unsigned long long>(reads));
+  return 0;
+}
+
+struct FloorFigures {
+  double share = 0.0, user_s = 0.0, system_s = 0.0, interval_s = 0.0;
+  double wakes_per_frame = -1.0;
+  std::uint64_t frames_measured = 0, bytes_sent = 0, bytes_read = 0;
+  std::string problem;  // empty: it read every byte and exited 0
+};
+
+FloorFigures run_io_floor(const Options& o, const std::vector<SensorWalk>& walks,
+                          std::vector<std::unique_ptr<Pty>>& ptys, std::size_t warm_k,
+                          const fs::path& work) {
+  std::vector<std::string> args{fs::read_symlink("/proc/self/exe").string(), "--io-floor-reader"};
+  for (const auto& p : ptys)
+    args.push_back(p->slave_name());
+  const fs::path log = work / "io-floor.log";
+  Child reader(args, log.string());
+  auto log_text = [&] {
+    std::ifstream f(log);
+    return std::string(std::istreambuf_iterator<char>(f), {});
+  };
+  const std::int64_t end = mono_ns() + 10'000'000'000;
+  while (log_text().find("ready\n") == std::string::npos) {
+    if (!reader.running() || mono_ns() > end || g_signalled)
+      throw Failure("the I/O floor's reader did not start: " + log_text());
+    ::usleep(20'000);
+  }
+  std::fprintf(stderr, "gaitd-load: the I/O floor: the same frames to a bare reader...\n");
+  SendResult sent;
+  const std::atomic<bool> stop{false};
+  send_all(walks, ptys, o.rate_hz, warm_k, o.aligned, 0, reader.pid(), stop, sent);
+  ::usleep(200'000);  // the last frames read
+  reader.signal(SIGTERM);
+  const std::optional<int> rc = reader.wait_for(5000);
+  FloorFigures f;
+  f.interval_s = static_cast<double>(sent.t_end - sent.t_warm) * 1e-9;
+  f.user_s = sent.cpu_end.user_s - sent.cpu_warm.user_s;
+  f.system_s = sent.cpu_end.system_s - sent.cpu_warm.system_s;
+  f.share = f.interval_s > 0 ? (f.user_s + f.system_s) / f.interval_s : 0.0;
+  f.frames_measured = sent.frames_measured;
+  if (sent.wakes_warm >= 0 && sent.wakes_end >= 0 && sent.frames_measured > 0)
+    f.wakes_per_frame = static_cast<double>(sent.wakes_end - sent.wakes_warm) /
+                        static_cast<double>(sent.frames_measured);
+  f.bytes_sent = sent.frames * kFrameSize;
+  const std::string text = log_text();
+  const std::size_t at = text.find("bytes ");
+  if (at != std::string::npos)
+    f.bytes_read = std::strtoull(text.c_str() + at + 6, nullptr, 10);
+  if (!sent.error.empty())
+    f.problem = sent.error;
+  else if (!rc || *rc != 0)
+    f.problem = "the I/O floor's reader did not exit 0 after SIGTERM";
+  else if (f.bytes_read != f.bytes_sent)
+    f.problem = "the I/O floor's reader read " + std::to_string(f.bytes_read) + " of " +
+                std::to_string(f.bytes_sent) + " bytes";
+  return f;
 }
 
 double percentile(const std::vector<double>& sorted, double p) {
@@ -559,6 +683,9 @@ int run(const Options& o) {
   ::usleep(100'000);
   stop_recv = true;
   recv_thread.join();
+  std::optional<FloorFigures> floor;
+  if (o.io_floor)
+    floor = run_io_floor(o, walks, ptys, warm_k, work.path);
 
   // ---- figures ----
   std::vector<std::string> problems;
@@ -692,7 +819,14 @@ int run(const Options& o) {
                                        " after SIGTERM"
                                  : "gaitd did not exit within 20 s of SIGTERM (killed)");
 
+  if (floor && !floor->problem.empty())
+    problems.push_back(floor->problem);
   const double interval_s = static_cast<double>(sent.t_end - sent.t_warm) * 1e-9;
+  const double wakes_per_frame =
+      sent.wakes_warm >= 0 && sent.wakes_end >= 0 && sent.frames_measured > 0
+          ? static_cast<double>(sent.wakes_end - sent.wakes_warm) /
+                static_cast<double>(sent.frames_measured)
+          : -1.0;
   const double cpu_s = sent.cpu_end.total() - sent.cpu_warm.total();
   const double cpu_share = interval_s > 0 ? cpu_s / interval_s : 0.0;
   const double self_share =
@@ -737,6 +871,15 @@ int run(const Options& o) {
       static_cast<double>(rss_kb) / 1024.0, static_cast<double>(rss_idle_kb) / 1024.0,
       static_cast<double>(hwm_kb) / 1024.0, threads,
       exit_code ? std::to_string(*exit_code).c_str() : "none (killed)");
+  std::printf("            %.2f wake-ups of gaitd's main thread per frame\n", wakes_per_frame);
+  if (floor) {
+    std::printf(
+        "  I/O floor a bare reader of the same frames (epoll_wait, one read per ready terminal): "
+        "CPU %.2f %% of one core (%.2f s user + %.2f s system over %.2f s), %.2f wake-ups per "
+        "frame; gaitd / floor = %.2f\n",
+        100.0 * floor->share, floor->user_s, floor->system_s, floor->interval_s,
+        floor->wakes_per_frame, floor->share > 0 ? cpu_share / floor->share : 0.0);
+  }
   std::printf(
       "  latency   write of the completing frame -> STRIDE line at the client: p50 %.3f ms, p99 "
       "%.3f ms, max %.3f ms, mean %.3f ms (%zu pairs)\n",
@@ -813,7 +956,16 @@ int run(const Options& o) {
           {"gaitd_user_s", sent.cpu_end.user_s - sent.cpu_warm.user_s},
           {"gaitd_system_s", sent.cpu_end.system_s - sent.cpu_warm.system_s},
           {"interval_s", interval_s},
-          {"tool_share_of_core", self_share}}},
+          {"tool_share_of_core", self_share},
+          {"gaitd_wakeups_per_frame", wakes_per_frame}}},
+        {"io_floor", floor ? Json{{"share_of_core", floor->share},
+                                  {"user_s", floor->user_s},
+                                  {"system_s", floor->system_s},
+                                  {"interval_s", floor->interval_s},
+                                  {"wakeups_per_frame", floor->wakes_per_frame},
+                                  {"bytes_sent", floor->bytes_sent},
+                                  {"bytes_read", floor->bytes_read}}
+                           : Json(nullptr)},
         {"memory_kb", {{"rss", rss_kb}, {"hwm", hwm_kb}, {"rss_before_clients", rss_idle_kb}}},
         {"gaitd_threads", threads},
         {"latency_ms",
@@ -888,6 +1040,12 @@ int main(int argc, char** argv) {
                  "For testing --check: unit 0's every Nth frame is not written (but counted as "
                  "sent)");
   app.add_flag("--keep", o.keep, "Keep the temporary folder (configuration, log, store)");
+  app.add_flag("--io-floor", o.io_floor,
+               "After gaitd's run, write the same frames at the same pacing to a bare reader "
+               "(epoll_wait and one read per ready terminal, nothing else) and report its CPU: "
+               "the floor of any reader on this host");
+  if (argc >= 2 && std::string_view(argv[1]) == "--io-floor-reader")
+    return gaitd::load::io_floor_reader(argc, argv);
   CLI11_PARSE(app, argc, argv);
 
   struct sigaction sa {};
