@@ -8,6 +8,11 @@
 namespace gaitd::est {
 namespace {
 
+// Attitudes propagated by eq. (3) are renormalised at every kRenormalizeEvery-th step: the
+// rounding of one step moves |q| by about 1e-16, so |q| - 1 stays far below the 1e-8 within
+// which renormalized() is exact, and rotations by such a q are exact to 1e-14.
+constexpr std::uint64_t kRenormalizeEvery = 8;
+
 std::size_t samples_for(double seconds, double rate_hz) {
   return static_cast<std::size_t>(std::max(1.0, std::round(seconds * rate_hz)));
 }
@@ -120,10 +125,8 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
       samples_for(s_.max_swing_s, s_.rate_hz) * static_cast<std::size_t>(s_.cycles_per_update) + 1;
   end_n_ = std::max(min_still_n_, samples_for(s_.end_still_s, s_.rate_hz));
   seg_.reserve(max_seg_n_ + end_n_ + 1);
-  qu_.reserve(max_seg_n_ + 1);
-  v_.reserve(max_seg_n_ + 1);
-  p_.reserve(max_seg_n_ + 1);
-  rho_.reserve(max_seg_n_ + 1);
+  pv_.reserve(seg_.capacity());
+  rr_.reserve(seg_.capacity());
   bounds_.reserve(static_cast<std::size_t>(s_.cycles_per_update));
   recent_.reset(preroll_n_ + 2);  // add_to_stance holds at most preroll_n_ + 2
   attitude_ = make_attitude(Quaternion::identity());
@@ -457,7 +460,12 @@ void StrideEstimator::append_propagated(const Buffered& b) {
   const Eigen::Vector3d w =
       (s_.midpoint_rate ? Eigen::Vector3d(0.5 * (prev.s.omega_b + b.s.omega_b)) : prev.s.omega_b) -
       b_int_;
-  const Quaternion q = renormalized(propagate(prev.q, w, dt));  // before push_back moves prev
+  // Eq. (3) is exact, so q stays a unit quaternion but for rounding; it is renormalised every
+  // kRenormalizeEvery-th sample rather than at every step, which keeps |q| - 1 below 1e-14
+  // and takes the renormalisation off the chain from one sample's attitude to the next.
+  Quaternion q = propagate(prev.q, w, dt);  // before push_back moves prev
+  if (b.index % kRenormalizeEvery == 0)
+    q = renormalized(q);
   seg_.push_back(b);
   seg_.back().q = q;
   live_.att.q = q;  // its Euler angles when read
@@ -586,31 +594,46 @@ void StrideEstimator::end_interval(std::size_t onset) {
   // ρ_k = k/M assumes a uniform rate; ρ_k = (t_k - t_0)/(t_M - t_0) is the same then and
   // stays right when samples are unevenly spaced.
   // Eq. (5): gravity-compensated acceleration in R; eq. (6) by the trapezoidal rule, with
-  // null velocity imposed at both ends by removing the linear drift of the velocity. One
-  // pass computes q^u_k, a_k and the velocity before its drift is removed.
+  // null velocity imposed at both ends by removing the linear drift of the velocity,
+  // v_k = v'_k - ρ_k v'_M (v' before the drift is removed, v'_0 = 0). Its position is
+  //   p_k = Σ_{j≤k} ½ T_j (v_{j-1} + v_j) = P'_k - R_k v'_M,
+  //   P'_k = Σ_{j≤k} ½ T_j (v'_{j-1} + v'_j),   R_k = Σ_{j≤k} ½ T_j (ρ_{j-1} + ρ_j),
+  // the same trapezoidal sums regrouped, so that one pass computes a_k, v'_k, P'_k and R_k,
+  // and p_k (like q^u_k) is formed only where it is read.
   const Eigen::Vector3d g_r(0.0, 0.0, s_.gravity_mps2);
-  qu_.resize(m + 1);
-  rho_.resize(m + 1);
-  v_.resize(m + 1);
-  p_.resize(m + 1);
-  auto corrected = [&](std::size_t k) {
-    rho_[k] = rho_of(k);
-    qu_[k] = s_.slerp ? renormalized(slerp_path.at(rho_[k]) * seg_[k].q) : seg_[k].q;
-    return Eigen::Vector3d(rotate_to_ref(qu_[k], gain_int_ * seg_[k].s.f_b) - g_r);
+  pv_.resize(m + 1);
+  rr_.resize(m + 1);
+  Eigen::Vector3d v_end = Eigen::Vector3d::Zero();  // v'_M
+  {
+    Eigen::Vector3d a_prev = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();
+    Eigen::Vector3d pv = Eigen::Vector3d::Zero();
+    double rho_prev = 0.0, r = 0.0;
+    for (std::size_t k = 0; k <= m; ++k) {
+      const Buffered& bk = seg_[k];
+      const double rho = rho_of(k);
+      // A(q^u_k)ᵀ = A(q_k)ᵀ A(q^i_k)ᵀ: two rotations cost less than forming q^u_k, which is
+      // formed only where it is read (qu_at).
+      const Eigen::Vector3d fk_r = rotate_to_ref(bk.q, gain_int_ * bk.s.f_b);
+      const Eigen::Vector3d a = (s_.slerp ? rotate_to_ref(slerp_path.at(rho), fk_r) : fk_r) - g_r;
+      if (k > 0) {
+        const double half_t = 0.5 * (bk.s.t_s - seg_[k - 1].s.t_s);
+        const Eigen::Vector3d v_prev = v;
+        v += half_t * (a_prev + a);
+        pv += half_t * (v_prev + v);
+        r += half_t * (rho_prev + rho);
+      }
+      pv_[k] = pv;
+      rr_[k] = r;
+      a_prev = a;
+      rho_prev = rho;
+    }
+    v_end = v;
+  }
+  auto p_at = [&](std::size_t k) { return Eigen::Vector3d(pv_[k] - rr_[k] * v_end); };
+  auto qu_at = [&](std::size_t k) {
+    return renormalized(s_.slerp ? slerp_path.at(rho_of(k)) * seg_[k].q : seg_[k].q);
   };
-  v_[0].setZero();
-  Eigen::Vector3d a_prev = corrected(0);
-  for (std::size_t k = 1; k <= m; ++k) {
-    const Eigen::Vector3d a_k = corrected(k);
-    v_[k] = v_[k - 1] + 0.5 * (seg_[k].s.t_s - seg_[k - 1].s.t_s) * (a_prev + a_k);
-    a_prev = a_k;
-  }
-  const Eigen::Vector3d v_end = v_[m];
-  p_[0].setZero();
-  for (std::size_t k = 1; k <= m; ++k) {
-    v_[k] -= rho_[k] * v_end;
-    p_[k] = p_[k - 1] + 0.5 * (seg_[k].s.t_s - seg_[k - 1].s.t_s) * (v_[k - 1] + v_[k]);
-  }
+  const Quaternion qu_m = qu_at(m);
 
   // Strides: one per gait cycle in the interval, from a foot-flat onset to the next. The
   // times are the detected onsets; positions and attitudes are taken where the foot is at
@@ -634,22 +657,24 @@ void StrideEstimator::end_interval(std::size_t onset) {
     r.duration_s = r.t_end_s - r.t_start_s;
     r.stance_s = r.t_heel_off_s - r.t_start_s;
     r.swing_s = r.t_end_s - r.t_heel_off_s;
-    r.displacement_r = p_[bd.end_state] - p_[bd.start];
+    const Eigen::Vector3d p_start = p_at(bd.start), p_end = p_at(bd.end_state);
+    r.displacement_r = p_end - p_start;
     r.length_m = r.displacement_r.head<2>().norm();
     // kTracked: the first stride of the interval began with the foot-flat, and a turn on the
     // stance foot counts too.
     const double yaw_start = i == 0 && s_.stance_alignment == StanceAlignment::kTracked
                                  ? stance_onset_yaw_
-                                 : yaw_of(qu_[bd.start]);
-    r.heading_change_rad = wrap_angle(yaw_of(qu_[bd.end_state]) - yaw_start);
+                                 : yaw_of(qu_at(bd.start));
+    const Quaternion qu_end = bd.end_state == m ? qu_m : qu_at(bd.end_state);
+    r.heading_change_rad = wrap_angle(yaw_of(qu_end) - yaw_start);
     double zmax = 0.0;
     for (std::size_t k = bd.start; k <= bd.end_state; ++k) {
-      zmax = std::max(zmax, p_[k].z() - p_[bd.start].z());
+      zmax = std::max(zmax, pv_[k].z() - rr_[k] * v_end.z() - p_start.z());
     }
     r.max_clearance_m = zmax;
     r.speed_mps = r.duration_s > 0.0 ? r.length_m / r.duration_s : 0.0;
-    r.attitude_end = make_attitude(qu_[bd.end_state]);
-    r.position_end_r = p_origin_r_ + p_[bd.end_state];
+    r.attitude_end = make_attitude(qu_end);
+    r.position_end_r = p_origin_r_ + p_end;
     r.slerp_correction_rad = correction;
     r.reasons = seg_reasons_;
     if (r.swing_s < s_.min_swing_s)
@@ -667,9 +692,9 @@ void StrideEstimator::end_interval(std::size_t onset) {
       TrajectoryPoint tp;
       tp.sample_index = seg_[k].index;
       tp.t_s = seg_[k].s.t_s;
-      tp.q = qu_[k];
-      tp.p_r = p_origin_r_ + p_[k];
-      tp.p_seg_r = p_[k];
+      tp.q = qu_at(k);
+      tp.p_seg_r = p_at(k);
+      tp.p_r = p_origin_r_ + tp.p_seg_r;
       tp.seg_origin_index = b0.index;
       tp.moving = k < onset;
       out_traj_.push_back(tp);
@@ -677,18 +702,18 @@ void StrideEstimator::end_interval(std::size_t onset) {
   }
   if (live_from_att_)
     refresh_attitudes();  // live_ keeps the foot-flat attitude it had
-  attitude_.q = qu_[m];   // its Euler angles when read
+  attitude_.q = qu_m;     // its Euler angles when read
   att_q_pending_ = false;
   att_euler_stale_ = true;
 
   // The new foot-flat began at the onset; its heading comes from the corrected end attitude.
   // Until the next heel-off its samples belong to this interval (they are at its end
   // position) for the per-interval position error of §2.5.
-  heading_src_ = qu_[m];
-  start_tracking(qu_[m], seg_[m].s.t_s);
+  heading_src_ = qu_m;
+  start_tracking(qu_m, seg_[m].s.t_s);
   stance_seg_origin_index_ = b0.index;
-  stance_p_seg_ = p_[m];
-  p_origin_r_ += p_[m];
+  stance_p_seg_ = p_at(m);
+  p_origin_r_ += stance_p_seg_;
   // Its samples up to M were reported as part of this interval already.
   begin_stance(seg_[onset], /*use_accel=*/settle_n_ == 0, /*emitted=*/true);
   for (std::size_t k = onset + 1; k <= m; ++k) {
@@ -767,7 +792,7 @@ void StrideEstimator::start_tracking(const Quaternion& q, double known_t) {
 // sensor frame by exp(½ ω T) (eq. 3, the mean rate less the bias estimate): the gravity
 // average is carried into the new frame, v_new = q_step^-1 ⊗ v ⊗ q_step (eq. 16), then
 // forgotten by exp(-T / τ) and the new sample added; the attitude is propagated for the
-// samples after the end of the last interval (those before it are in qu_ already).
+// samples after the end of the last interval (those before it were corrected there).
 void StrideEstimator::track_stance(const ImuSample& s, bool use_accel) {
   if (s_.stance_alignment != StanceAlignment::kTracked)
     return;
@@ -785,7 +810,9 @@ void StrideEstimator::track_stance(const ImuSample& s, bool use_accel) {
     if (s.t_s > track_q_t_) {
       const double dq = s.t_s - std::max(track_t_, track_q_t_);
       // dq is dt once the samples are past the end of the last interval: the same step.
-      track_q_ = renormalized(dq == dt && dt > 0.0 ? track_q_ * step : propagate(track_q_, w, dq));
+      track_q_ = dq == dt && dt > 0.0 ? track_q_ * step : propagate(track_q_, w, dq);
+      if (++track_steps_ % kRenormalizeEvery == 0)
+        track_q_ = renormalized(track_q_);  // as in append_propagated
     }
   }
   if (use_accel)

@@ -351,6 +351,7 @@ class StrideEstimator {
   Eigen::Vector3d g_b_{0, 0, 0};
   Eigen::Vector3d track_w_{0, 0, 0};  // rate of the last tracked sample, rad/s
   double track_t_ = 0.0;              // its time, s
+  std::uint64_t track_steps_ = 0;     // propagations of track_q_ (renormalised every 8th)
   bool track_have_ = false;
   double forget_dt_ = std::numeric_limits<double>::quiet_NaN();  // step of forget_, s
   double forget_ = 1.0;            // exp(-forget_dt_ / stance_gravity_tau_s)
@@ -367,9 +368,8 @@ class StrideEstimator {
   std::vector<std::size_t> inner_heel_off_;  // D = 2: the heel-offs that follow them
 
   // Work arrays for end_interval (kept to avoid allocations per stride).
-  std::vector<Quaternion> qu_;
-  std::vector<Eigen::Vector3d> v_, p_;
-  std::vector<double> rho_;
+  std::vector<Eigen::Vector3d> pv_;  // P'_k: the position before the velocity's drift is removed
+  std::vector<double> rr_;           // R_k: the integral of ρ (p_k = P'_k - R_k v'_M)
   struct Bounds {
     std::size_t start, heel_off, end_time, end_state;
   };
