@@ -278,7 +278,8 @@ void StrideEstimator::add_to_stance(const Buffered& b, bool use_accel, bool emit
   if (recent_.size() <= preroll_n_ + 1)
     return;
   const StanceEntry& old = recent_.front();
-  track_stance(old.b.s, old.use_accel);
+  if (!defer_tracking_)
+    track_stance(old.b.s, old.use_accel);
   // Held values (bad samples) and saturated ones say nothing about the bias.
   const bool clean = (old.b.s.flags & (kNonFinite | kMissingChannel | kSaturated)) == 0;
   if (old.use_accel) {
@@ -564,9 +565,29 @@ void StrideEstimator::end_interval(std::size_t onset) {
   // The measured tilt at the end: the foot-flat's samples so far, less its settling ones,
   // each carried into the sensor frame at k = M by the propagated attitudes (the foot may
   // still roll): f_M = A(q_M) mean_k(A(q_k)ᵀ f_k) (eq. 4).
+  // The same terms give the gravity the foot-flat tracking (track_stance) would build up
+  // over the samples k = onset .. j_end - 1 that leave the pre-roll before the next sample
+  // arrives: g_b = A(q_j) Σ_k φ(t_j - t_k) A(q_k)ᵀ f_k in the frame of the last of them, the
+  // propagated attitudes standing for the steps track_stance would take (the same rates
+  // and bias when midpoint_rate is on).
+  const std::size_t in_window = m - onset + 1;
+  const std::size_t tracked = in_window > preroll_n_ + 1 ? in_window - (preroll_n_ + 1) : 0;
+  const bool track_here =
+      tracked > 0 && s_.stance_alignment == StanceAlignment::kTracked && s_.midpoint_rate;
+  const std::size_t j_end = track_here ? onset + tracked : onset;
   Eigen::Vector3d f_r = Eigen::Vector3d::Zero();
-  for (std::size_t k = onset + settle_n_; k <= m; ++k)
-    f_r += rotate_to_ref(seg_[k].q, seg_[k].s.f_b);
+  Eigen::Vector3d track_r = Eigen::Vector3d::Zero();  // Σ φ A(q_k)ᵀ f_k
+  for (std::size_t k = onset; k <= m; ++k) {
+    const bool settled = k >= onset + settle_n_, track = k < j_end;
+    if (track && k > onset)
+      track_r *= forget_factor(std::max(0.0, seg_[k].s.t_s - seg_[k - 1].s.t_s));
+    if (!settled)
+      continue;
+    const Eigen::Vector3d fk_r = rotate_to_ref(seg_[k].q, seg_[k].s.f_b);
+    f_r += fk_r;
+    if (track)
+      track_r += fk_r;
+  }
   const Eigen::Vector3d f_end = rotate_to_body(seg_[m].q, f_r);
 
   // End reference and error quaternion, eq. (7): q^e = q_ref ⊗ q_M^-1.
@@ -714,10 +735,20 @@ void StrideEstimator::end_interval(std::size_t onset) {
   stance_seg_origin_index_ = b0.index;
   stance_p_seg_ = p_at(m);
   p_origin_r_ += stance_p_seg_;
-  // Its samples up to M were reported as part of this interval already.
+  // Its samples up to M were reported as part of this interval already. Those tracked here
+  // (track_r above) are not tracked again one by one.
+  defer_tracking_ = track_here;
   begin_stance(seg_[onset], /*use_accel=*/settle_n_ == 0, /*emitted=*/true);
   for (std::size_t k = onset + 1; k <= m; ++k) {
     add_to_stance(seg_[k], k >= onset + settle_n_, true);
+  }
+  defer_tracking_ = false;
+  if (track_here) {
+    const Buffered& last = seg_[j_end - 1];
+    g_b_ = rotate_to_body(last.q, track_r);
+    track_w_ = last.s.omega_b;
+    track_t_ = last.s.t_s;
+    track_have_ = true;
   }
   stance_reasons_ = 0;  // they were counted in this interval
   seg_.clear();
@@ -800,13 +831,7 @@ void StrideEstimator::track_stance(const ImuSample& s, bool use_accel) {
     const double dt = std::max(0.0, s.t_s - track_t_);
     const Eigen::Vector3d w = 0.5 * (track_w_ + s.omega_b) - b_hat_;
     const Quaternion step = exp_rotation(w * dt);  // propagate(identity, w, dt)
-    // The same step as the last one (a steady rate; timestamps differ in their last bits)
-    // costs no exp: exp(-dt/τ) changes by less than 1e-9 dt/τ relative.
-    if (!(std::abs(dt - forget_dt_) <= 1e-9 * dt)) {
-      forget_dt_ = dt;
-      forget_ = std::exp(-dt / s_.stance_gravity_tau_s);
-    }
-    g_b_ = forget_ * rotate_to_body(step, g_b_);
+    g_b_ = forget_factor(dt) * rotate_to_body(step, g_b_);
     if (s.t_s > track_q_t_) {
       const double dq = s.t_s - std::max(track_t_, track_q_t_);
       // dq is dt once the samples are past the end of the last interval: the same step.
@@ -820,6 +845,17 @@ void StrideEstimator::track_stance(const ImuSample& s, bool use_accel) {
   track_w_ = s.omega_b;
   track_t_ = s.t_s;
   track_have_ = true;
+}
+
+// exp(-dt / τ), the forgetting of the tracked gravity over a step dt. The same step as the
+// last one (a steady rate; timestamps differ in their last bits) costs no exp: exp(-dt/τ)
+// changes by less than 1e-9 dt/τ relative.
+double StrideEstimator::forget_factor(double dt) {
+  if (!(std::abs(dt - forget_dt_) <= 1e-9 * dt)) {
+    forget_dt_ = dt;
+    forget_ = std::exp(-dt / s_.stance_gravity_tau_s);
+  }
+  return forget_;
 }
 
 // The foot-flat attitude of b becomes attitude_ and live_; it is computed here only for the

@@ -247,6 +247,7 @@ class StrideEstimator {
   Quaternion tilt_with_yaw(const Eigen::Vector3d& f_b, double yaw) const;
   void start_tracking(const Quaternion& q, double known_t);
   void track_stance(const ImuSample& s, bool use_accel);
+  double forget_factor(double dt);
   void update_gyro_bias();
   void add_rest_sample(const ImuSample& s);
   bool update_rest_bias();
@@ -352,6 +353,7 @@ class StrideEstimator {
   Eigen::Vector3d track_w_{0, 0, 0};  // rate of the last tracked sample, rad/s
   double track_t_ = 0.0;              // its time, s
   std::uint64_t track_steps_ = 0;     // propagations of track_q_ (renormalised every 8th)
+  bool defer_tracking_ = false;       // add_to_stance leaves the tracking to end_interval
   bool track_have_ = false;
   double forget_dt_ = std::numeric_limits<double>::quiet_NaN();  // step of forget_, s
   double forget_ = 1.0;            // exp(-forget_dt_ / stance_gravity_tau_s)
