@@ -266,7 +266,10 @@ struct SendResult {
   std::uint64_t frames = 0, frames_measured = 0;
   std::int64_t t0 = 0, t_warm = 0, t_end = 0;
   CpuTimes cpu_warm, cpu_end;
-  long wakes_warm = -1, wakes_end = -1;  // the reader's voluntary context switches (main thread)
+  long wakes_warm = -1, wakes_end = -1;    // the reader's voluntary context switches (main thread)
+  CpuTimes floor_cpu_warm, floor_cpu_end;  // the I/O floor's reader (--io-floor)
+  long floor_wakes_warm = -1, floor_wakes_end = -1;
+  std::uint64_t floor_frames = 0;
   double self_cpu_warm = 0.0, self_cpu_end = 0.0;  // this tool, s
   std::int64_t max_late_ns = 0;
   std::uint64_t late_1ms = 0;  // frames written more than 1 ms after their due time
@@ -283,8 +286,11 @@ double self_cpu_s() {
 // Every unit's frame k is due at t0 + (k + offset_i) / rate, offset_i = i / N (staggered: the
 // units' clocks are independent) or 0 (aligned). Frames already due are written at once
 // (a batch); otherwise the thread sleeps until the next due time.
+// With floor_ptys, every frame is written again to the I/O floor's terminal of the same
+// unit right after gaitd's.
 void send_all(const std::vector<SensorWalk>& walks, std::vector<std::unique_ptr<Pty>>& ptys,
               double rate_hz, std::size_t warm_k, bool aligned, std::size_t fault_skip, pid_t gaitd,
+              std::vector<std::unique_ptr<Pty>>* floor_ptys, pid_t floor_pid,
               const std::atomic<bool>& stop, SendResult& r) {
   const std::size_t n = walks.size();
   std::size_t n_k = 0;
@@ -317,6 +323,10 @@ void send_all(const std::vector<SensorWalk>& walks, std::vector<std::unique_ptr<
       if (k == warm_k && i == 0) {  // the measured interval starts here
         r.cpu_warm = read_cpu(gaitd);
         r.wakes_warm = status_kb(gaitd, "voluntary_ctxt_switches");
+        if (floor_ptys != nullptr) {
+          r.floor_cpu_warm = read_cpu(floor_pid);
+          r.floor_wakes_warm = status_kb(floor_pid, "voluntary_ctxt_switches");
+        }
         r.self_cpu_warm = self_cpu_s();
         r.t_warm = mono_ns();
         now = r.t_warm;
@@ -332,6 +342,16 @@ void send_all(const std::vector<SensorWalk>& walks, std::vector<std::unique_ptr<
         break;
       }
       r.write_ns[i][k] = mono_ns();
+      if (floor_ptys != nullptr) {
+        if (!(*floor_ptys)[i]->write_all(walks[i].bytes.data() + k * kFrameSize, kFrameSize,
+                                         5000)) {
+          r.error = walks[i].name + ": write to the I/O floor's " + (*floor_ptys)[i]->slave_name() +
+                    " failed or stalled 5 s";
+          r.interrupted = true;
+          break;
+        }
+        ++r.floor_frames;
+      }
       ++r.frames;
       if (k >= warm_k)
         ++r.frames_measured;
@@ -342,15 +362,20 @@ void send_all(const std::vector<SensorWalk>& walks, std::vector<std::unique_ptr<
   r.t_end = mono_ns();
   r.cpu_end = read_cpu(gaitd);
   r.wakes_end = status_kb(gaitd, "voluntary_ctxt_switches");
+  if (floor_ptys != nullptr) {
+    r.floor_cpu_end = read_cpu(floor_pid);
+    r.floor_wakes_end = status_kb(floor_pid, "voluntary_ctxt_switches");
+  }
   r.self_cpu_end = self_cpu_s();
 }
 
 // ---- the I/O floor ----------------------------------------------------------------------
 // What any reader pays on this host to take these frames as they arrive: a child process
-// that opens the same pseudo-terminals and does, per wake-up, what gaitd's loop does at the
-// least (epoll_wait, then one read() per ready terminal) and nothing else. It is run with the
-// same frames at the same pacing after gaitd has stopped, so gaitd's CPU share has a floor
-// measured on the same machine in the same run.
+// with pseudo-terminals of its own that does, per wake-up, what gaitd's loop does at the
+// least and nothing else: epoll_wait (edge-triggered, as Asio registers descriptors), then
+// read() on each ready terminal until it is empty (EAGAIN), as an edge-triggered reader
+// must. send_all writes every frame to it right after writing it to gaitd, so gaitd's CPU
+// share has a floor measured on the same machine over the same interval.
 
 volatile sig_atomic_t g_floor_stop = 0;
 extern "C" void on_floor_signal(int) {
@@ -379,7 +404,7 @@ int io_floor_reader(int argc, char** argv) {
     ::cfmakeraw(&t);  // as gaitd's serial port: raw, 8N1
     ::tcsetattr(fd, TCSANOW, &t);
     epoll_event ev{};
-    ev.events = EPOLLIN;
+    ev.events = EPOLLIN | EPOLLET;
     ev.data.fd = fd;
     ::epoll_ctl(ep, EPOLL_CTL_ADD, fd, &ev);
     fds.push_back(fd);
@@ -392,8 +417,10 @@ int io_floor_reader(int argc, char** argv) {
   while (!g_floor_stop) {
     const int n = ::epoll_wait(ep, evs, 64, -1);
     for (int i = 0; i < n; ++i) {
-      const ssize_t r = ::read(evs[i].data.fd, buf.data(), buf.size());
-      if (r > 0) {
+      for (;;) {
+        const ssize_t r = ::read(evs[i].data.fd, buf.data(), buf.size());
+        if (r <= 0)
+          break;  // EAGAIN: empty until the next edge
         bytes += static_cast<std::uint64_t>(r);
         ++reads;
       }
@@ -411,54 +438,62 @@ struct FloorFigures {
   std::string problem;  // empty: it read every byte and exited 0
 };
 
-FloorFigures run_io_floor(const Options& o, const std::vector<SensorWalk>& walks,
-                          std::vector<std::unique_ptr<Pty>>& ptys, std::size_t warm_k,
-                          const fs::path& work) {
-  std::vector<std::string> args{fs::read_symlink("/proc/self/exe").string(), "--io-floor-reader"};
-  for (const auto& p : ptys)
-    args.push_back(p->slave_name());
-  const fs::path log = work / "io-floor.log";
-  Child reader(args, log.string());
-  auto log_text = [&] {
-    std::ifstream f(log);
-    return std::string(std::istreambuf_iterator<char>(f), {});
-  };
-  const std::int64_t end = mono_ns() + 10'000'000'000;
-  while (log_text().find("ready\n") == std::string::npos) {
-    if (!reader.running() || mono_ns() > end || g_signalled)
-      throw Failure("the I/O floor's reader did not start: " + log_text());
-    ::usleep(20'000);
+// The I/O floor's reader, on pseudo-terminals of its own, running beside gaitd through the
+// same measured interval (send_all feeds both), so both see the same machine.
+class IoFloor {
+ public:
+  IoFloor(std::size_t units, const fs::path& work) : log_(work / "io-floor.log") {
+    std::vector<std::string> args{fs::read_symlink("/proc/self/exe").string(), "--io-floor-reader"};
+    for (std::size_t i = 0; i < units; ++i) {
+      ptys.push_back(std::make_unique<Pty>());
+      args.push_back(ptys.back()->slave_name());
+    }
+    reader_.emplace(args, log_.string());
+    const std::int64_t end = mono_ns() + 10'000'000'000;
+    while (log_text().find("ready\n") == std::string::npos) {
+      if (!reader_->running() || mono_ns() > end || g_signalled)
+        throw Failure("the I/O floor's reader did not start: " + log_text());
+      ::usleep(20'000);
+    }
   }
-  std::fprintf(stderr, "gaitd-load: the I/O floor: the same frames to a bare reader...\n");
-  SendResult sent;
-  const std::atomic<bool> stop{false};
-  send_all(walks, ptys, o.rate_hz, warm_k, o.aligned, 0, reader.pid(), stop, sent);
-  ::usleep(200'000);  // the last frames read
-  reader.signal(SIGTERM);
-  const std::optional<int> rc = reader.wait_for(5000);
-  FloorFigures f;
-  f.interval_s = static_cast<double>(sent.t_end - sent.t_warm) * 1e-9;
-  f.user_s = sent.cpu_end.user_s - sent.cpu_warm.user_s;
-  f.system_s = sent.cpu_end.system_s - sent.cpu_warm.system_s;
-  f.share = f.interval_s > 0 ? (f.user_s + f.system_s) / f.interval_s : 0.0;
-  f.frames_measured = sent.frames_measured;
-  if (sent.wakes_warm >= 0 && sent.wakes_end >= 0 && sent.frames_measured > 0)
-    f.wakes_per_frame = static_cast<double>(sent.wakes_end - sent.wakes_warm) /
-                        static_cast<double>(sent.frames_measured);
-  f.bytes_sent = sent.frames * kFrameSize;
-  const std::string text = log_text();
-  const std::size_t at = text.find("bytes ");
-  if (at != std::string::npos)
-    f.bytes_read = std::strtoull(text.c_str() + at + 6, nullptr, 10);
-  if (!sent.error.empty())
-    f.problem = sent.error;
-  else if (!rc || *rc != 0)
-    f.problem = "the I/O floor's reader did not exit 0 after SIGTERM";
-  else if (f.bytes_read != f.bytes_sent)
-    f.problem = "the I/O floor's reader read " + std::to_string(f.bytes_read) + " of " +
-                std::to_string(f.bytes_sent) + " bytes";
-  return f;
-}
+  pid_t pid() const { return reader_->pid(); }
+
+  // Stops the reader and checks that it read every byte written to it.
+  FloorFigures finish(const SendResult& sent) {
+    reader_->signal(SIGTERM);
+    const std::optional<int> rc = reader_->wait_for(5000);
+    FloorFigures f;
+    f.interval_s = static_cast<double>(sent.t_end - sent.t_warm) * 1e-9;
+    f.user_s = sent.floor_cpu_end.user_s - sent.floor_cpu_warm.user_s;
+    f.system_s = sent.floor_cpu_end.system_s - sent.floor_cpu_warm.system_s;
+    f.share = f.interval_s > 0 ? (f.user_s + f.system_s) / f.interval_s : 0.0;
+    f.frames_measured = sent.frames_measured;
+    if (sent.floor_wakes_warm >= 0 && sent.floor_wakes_end >= 0 && sent.frames_measured > 0)
+      f.wakes_per_frame = static_cast<double>(sent.floor_wakes_end - sent.floor_wakes_warm) /
+                          static_cast<double>(sent.frames_measured);
+    f.bytes_sent = sent.floor_frames * kFrameSize;
+    const std::string text = log_text();
+    const std::size_t at = text.find("bytes ");
+    if (at != std::string::npos)
+      f.bytes_read = std::strtoull(text.c_str() + at + 6, nullptr, 10);
+    if (!rc || *rc != 0)
+      f.problem = "the I/O floor's reader did not exit 0 after SIGTERM";
+    else if (f.bytes_read != f.bytes_sent)
+      f.problem = "the I/O floor's reader read " + std::to_string(f.bytes_read) + " of " +
+                  std::to_string(f.bytes_sent) + " bytes";
+    return f;
+  }
+
+  std::vector<std::unique_ptr<Pty>> ptys;
+
+ private:
+  std::string log_text() const {
+    std::ifstream f(log_);
+    return std::string(std::istreambuf_iterator<char>(f), {});
+  }
+  fs::path log_;
+  std::optional<Child> reader_;
+};
 
 double percentile(const std::vector<double>& sorted, double p) {
   if (sorted.empty())
@@ -623,10 +658,15 @@ int run(const Options& o) {
 
   std::fprintf(stderr, "gaitd-load: %zu units x %g Hz, %zu clients: %g s warm-up + %g s...\n",
                walks.size(), o.rate_hz, o.clients, o.warmup_s, o.seconds);
+  std::optional<IoFloor> io_floor;
+  if (o.io_floor)
+    io_floor.emplace(walks.size(), work.path);
   SendResult sent;
   std::atomic<bool> send_done{false};
   std::thread send_thread([&] {
-    send_all(walks, ptys, o.rate_hz, warm_k, o.aligned, o.fault_skip, gaitd.pid(), stop_send, sent);
+    send_all(walks, ptys, o.rate_hz, warm_k, o.aligned, o.fault_skip, gaitd.pid(),
+             io_floor ? &io_floor->ptys : nullptr, io_floor ? io_floor->pid() : -1, stop_send,
+             sent);
     send_done = true;
   });
   bool gaitd_died = false;
@@ -684,8 +724,8 @@ int run(const Options& o) {
   stop_recv = true;
   recv_thread.join();
   std::optional<FloorFigures> floor;
-  if (o.io_floor)
-    floor = run_io_floor(o, walks, ptys, warm_k, work.path);
+  if (io_floor)
+    floor = io_floor->finish(sent);
 
   // ---- figures ----
   std::vector<std::string> problems;
@@ -874,7 +914,8 @@ int run(const Options& o) {
   std::printf("            %.2f wake-ups of gaitd's main thread per frame\n", wakes_per_frame);
   if (floor) {
     std::printf(
-        "  I/O floor a bare reader of the same frames (epoll_wait, one read per ready terminal): "
+        "  I/O floor a bare reader of the same frames (edge-triggered epoll_wait, read until "
+        "EAGAIN): "
         "CPU %.2f %% of one core (%.2f s user + %.2f s system over %.2f s), %.2f wake-ups per "
         "frame; gaitd / floor = %.2f\n",
         100.0 * floor->share, floor->user_s, floor->system_s, floor->interval_s,
@@ -1041,9 +1082,9 @@ int main(int argc, char** argv) {
                  "sent)");
   app.add_flag("--keep", o.keep, "Keep the temporary folder (configuration, log, store)");
   app.add_flag("--io-floor", o.io_floor,
-               "After gaitd's run, write the same frames at the same pacing to a bare reader "
-               "(epoll_wait and one read per ready terminal, nothing else) and report its CPU: "
-               "the floor of any reader on this host");
+               "Write every frame also to a bare reader beside gaitd, on terminals of its own "
+               "(edge-triggered epoll_wait, read until EAGAIN, nothing else), and report its "
+               "CPU over the same interval: the floor of any reader on this host");
   if (argc >= 2 && std::string_view(argv[1]) == "--io-floor-reader")
     return gaitd::load::io_floor_reader(argc, argv);
   CLI11_PARSE(app, argc, argv);
