@@ -8,7 +8,9 @@
 //     a stride to each client's receipt of that STRIDE line (CLOCK_MONOTONIC), p50/p99/max
 //     over every (client, stride) pair. The completing sample is found by running gaitd's
 //     own chain (decoder, calibrator, estimator with the settings gaitd derives from the same
-//     configuration file) on the same bytes inside this tool.
+//     configuration file) on the same bytes inside this tool;
+//   - with --io-floor, the CPU share of a bare reader of the same frames beside gaitd (the
+//     floor of any reader on this host).
 // `gaitd-load --help` lists the options; --check makes every loss an exit status of 1.
 #include <signal.h>
 #include <time.h>
@@ -75,7 +77,7 @@ struct Options {
   bool check = false;
   bool keep = false;
   std::size_t fault_skip = 0;  // > 0: unit 0's every Nth frame is not written (tests --check)
-  bool io_floor = false;       // then the same frames again, to a bare reader (the I/O floor)
+  bool io_floor = false;       // every frame also to a bare reader beside gaitd (the I/O floor)
 };
 
 class Failure : public std::runtime_error {
@@ -402,11 +404,13 @@ int io_floor_reader(int argc, char** argv) {
       return 2;
     }
     ::cfmakeraw(&t);  // as gaitd's serial port: raw, 8N1
-    ::tcsetattr(fd, TCSANOW, &t);
     epoll_event ev{};
     ev.events = EPOLLIN | EPOLLET;
     ev.data.fd = fd;
-    ::epoll_ctl(ep, EPOLL_CTL_ADD, fd, &ev);
+    if (::tcsetattr(fd, TCSANOW, &t) != 0 || ::epoll_ctl(ep, EPOLL_CTL_ADD, fd, &ev) != 0) {
+      std::fprintf(stderr, "gaitd-load --io-floor-reader: %s: %s\n", argv[i], std::strerror(errno));
+      return 2;
+    }
     fds.push_back(fd);
   }
   std::printf("ready\n");

@@ -18,8 +18,8 @@ if(TARGET gaitd AND TARGET gaitd_config)
 
   if(BUILD_TESTING)
     # A short smoke run: nothing lost, every stride to every client, counts agree, gaitd exits
-    # 0; then the I/O floor's reader takes every byte of the same frames. Performance is
-    # reported, never asserted. The full runs are by hand (docs/performance.md).
+    # 0; the I/O floor's reader beside gaitd takes every byte of the same frames. Performance
+    # is reported, never asserted. The full runs are by hand (docs/performance.md).
     add_test(NAME load.host_smoke
       COMMAND gaitd-load --sensors 4 --clients 5 --seconds 4 --warmup 1 --check --io-floor)
     set_tests_properties(load.host_smoke PROPERTIES LABELS load TIMEOUT 60)
