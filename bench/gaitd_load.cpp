@@ -435,10 +435,18 @@ int io_floor_reader(int argc, char** argv) {
   return 0;
 }
 
+// Voluntary context switches over the measured interval per frame sent in it; -1 when
+// /proc did not say.
+double wakeups_per_frame(long warm, long end, std::uint64_t frames) {
+  if (warm < 0 || end < 0 || frames == 0)
+    return -1.0;
+  return static_cast<double>(end - warm) / static_cast<double>(frames);
+}
+
 struct FloorFigures {
   double share = 0.0, user_s = 0.0, system_s = 0.0, interval_s = 0.0;
   double wakes_per_frame = -1.0;
-  std::uint64_t frames_measured = 0, bytes_sent = 0, bytes_read = 0;
+  std::uint64_t bytes_sent = 0, bytes_read = 0;
   std::string problem;  // empty: it read every byte and exited 0
 };
 
@@ -471,10 +479,8 @@ class IoFloor {
     f.user_s = sent.floor_cpu_end.user_s - sent.floor_cpu_warm.user_s;
     f.system_s = sent.floor_cpu_end.system_s - sent.floor_cpu_warm.system_s;
     f.share = f.interval_s > 0 ? (f.user_s + f.system_s) / f.interval_s : 0.0;
-    f.frames_measured = sent.frames_measured;
-    if (sent.floor_wakes_warm >= 0 && sent.floor_wakes_end >= 0 && sent.frames_measured > 0)
-      f.wakes_per_frame = static_cast<double>(sent.floor_wakes_end - sent.floor_wakes_warm) /
-                          static_cast<double>(sent.frames_measured);
+    f.wakes_per_frame =
+        wakeups_per_frame(sent.floor_wakes_warm, sent.floor_wakes_end, sent.frames_measured);
     f.bytes_sent = sent.floor_frames * kFrameSize;
     const std::string text = log_text();
     const std::size_t at = text.find("bytes ");
@@ -867,10 +873,7 @@ int run(const Options& o) {
     problems.push_back(floor->problem);
   const double interval_s = static_cast<double>(sent.t_end - sent.t_warm) * 1e-9;
   const double wakes_per_frame =
-      sent.wakes_warm >= 0 && sent.wakes_end >= 0 && sent.frames_measured > 0
-          ? static_cast<double>(sent.wakes_end - sent.wakes_warm) /
-                static_cast<double>(sent.frames_measured)
-          : -1.0;
+      wakeups_per_frame(sent.wakes_warm, sent.wakes_end, sent.frames_measured);
   const double cpu_s = sent.cpu_end.total() - sent.cpu_warm.total();
   const double cpu_share = interval_s > 0 ? cpu_s / interval_s : 0.0;
   const double self_share =
