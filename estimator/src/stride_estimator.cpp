@@ -690,7 +690,7 @@ void StrideEstimator::end_interval(std::size_t onset) {
     r.heading_change_rad = wrap_angle(yaw_of(qu_end) - yaw_start);
     double zmax = 0.0;
     for (std::size_t k = bd.start; k <= bd.end_state; ++k) {
-      zmax = std::max(zmax, pv_[k].z() - rr_[k] * v_end.z() - p_start.z());
+      zmax = std::max(zmax, p_at(k).z() - p_start.z());
     }
     r.max_clearance_m = zmax;
     r.speed_mps = r.duration_s > 0.0 ? r.length_m / r.duration_s : 0.0;
