@@ -56,6 +56,8 @@ std::string EstimatorSettings::validate() const {
     o << "min_still_s must be > 0\n";
   if (!(end_still_s >= 0.0 && end_still_s <= 1.0))
     o << "end_still_s must be in [0, 1] s\n";
+  if (!(early_still_s == 0.0 || (early_still_s >= min_still_s && early_still_s <= 1.0)))
+    o << "early_still_s must be 0 (none) or in [min_still_s, 1] s\n";
   if (!(min_motion_s > 0.0))
     o << "min_motion_s must be > 0\n";
   if (!(preroll_s >= 0.0 && preroll_s <= 0.5))
@@ -124,6 +126,11 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
   max_seg_n_ =
       samples_for(s_.max_swing_s, s_.rate_hz) * static_cast<std::size_t>(s_.cycles_per_update) + 1;
   end_n_ = std::max(min_still_n_, samples_for(s_.end_still_s, s_.rate_hz));
+  if (s_.early_still_s > 0.0 && s_.cycles_per_update == 1) {
+    early_n_ = std::max(min_still_n_, samples_for(s_.early_still_s, s_.rate_hz));
+    if (early_n_ >= end_n_)
+      early_n_ = 0;  // the stride itself comes as soon
+  }
   seg_.reserve(max_seg_n_ + end_n_ + 1);
   pv_.reserve(seg_.capacity());
   rr_.reserve(seg_.capacity());
@@ -135,19 +142,28 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
 StrideEstimator::Output StrideEstimator::feed(const ImuSample& sample) {
   out_strides_.clear();
   out_traj_.clear();
+  out_early_.clear();
   const ImuSample checked = check_sample(sample);
   const LabelView v = std::visit([&](auto& d) { return d.push_view(checked); }, detector_);
   if (v.sample != nullptr)
     process(*v.sample, v.still);
-  return {out_strides_, out_traj_};
+  return {out_strides_, out_traj_, out_early_};
 }
 
 StrideEstimator::Output StrideEstimator::finish() {
   out_strides_.clear();
   out_traj_.clear();
+  out_early_.clear();
   std::vector<LabelledSample> rest = std::visit([](auto& d) { return d.flush(); }, detector_);
   for (const LabelledSample& ls : rest)
     process(ls.sample, ls.still);
+  // The recording ends in a foot-flat that had begun (at least min_still_s of it) before
+  // its end window was full: the interval ends at its last still sample, as when the foot
+  // moves again that early.
+  if (state_ == State::kMotion && !inner_stance_ && still_run_ >= min_still_n_ &&
+      static_cast<int>(inner_ff_.size()) + 1 >= s_.cycles_per_update) {
+    end_interval(seg_.size() - still_run_);
+  }
   if (state_ == State::kStance) {
     for (std::size_t i = 0; i < recent_.size(); ++i) {
       if (!recent_[i].emitted)
@@ -158,7 +174,7 @@ StrideEstimator::Output StrideEstimator::finish() {
       emit_stance_point(p);
     pending_.clear();
   }
-  return {out_strides_, out_traj_};
+  return {out_strides_, out_traj_, out_early_};
 }
 
 // Counts the sample's conditions and makes it safe to integrate: a non-finite channel is
@@ -166,7 +182,12 @@ StrideEstimator::Output StrideEstimator::finish() {
 ImuSample StrideEstimator::check_sample(const ImuSample& in) {
   ImuSample s = in;
   ++counters_.samples;
-  if (!std::isfinite(s.t_s) || !s.omega_b.allFinite() || !s.f_b.allFinite()) {
+  // A finite sum has no NaN or infinity among its terms; a sum that is not (an overflow, or
+  // one of them) is checked channel by channel.
+  const double sum =
+      s.t_s + (s.omega_b.x() + s.omega_b.y() + s.omega_b.z()) + (s.f_b.x() + s.f_b.y() + s.f_b.z());
+  if (!std::isfinite(sum) &&
+      (!std::isfinite(s.t_s) || !s.omega_b.allFinite() || !s.f_b.allFinite())) {
     s.flags |= kNonFinite;
   }
   if (!std::isfinite(s.t_s))
@@ -370,7 +391,11 @@ void StrideEstimator::start_motion() {
   if (!recent_[first].emitted)
     emit_stance_point(k0);  // k = 0 belongs to the foot-flat
   k0.q = q0;
+  k0.x_r = rotate_to_ref(q0, gain_int_ * k0.s.f_b);
   seg_.push_back(k0);
+  early_e_.fill(Eigen::Vector3d::Zero());
+  early_t_before_ = k0.s.t_s;
+  early_done_ = false;
   for (std::size_t i = first + 1; i < recent_.size(); ++i)
     append_propagated(recent_[i].b);
   heel_off_k_ = recent_.size() - first;  // the first sample the detector called moving
@@ -469,6 +494,23 @@ void StrideEstimator::append_propagated(const Buffered& b) {
     q = renormalized(q);
   seg_.push_back(b);
   seg_.back().q = q;
+  Buffered& nb = seg_.back();
+  nb.x_r = rotate_to_ref(q, gain_int_ * b.s.f_b);
+  if (early_n_ != 0 && !early_done_) {
+    // early_still_s: with sample k = nb here, the trapezoid's weight of sample k - 1 is
+    // known, c_{k-1} = (t_k - t_{k-2}) / 2 (t_{-1} = t_0), and it enters the sums E_n.
+    const Buffered& p = seg_[seg_.size() - 2];
+    const double tau = p.s.t_s - seg_.front().s.t_s;
+    Eigen::Vector3d cx = (0.5 * (nb.s.t_s - early_t_before_)) * p.x_r;
+    early_t_before_ = p.s.t_s;
+    early_e_[0] += cx;
+    cx *= tau;
+    early_e_[1] += cx;
+    cx *= tau;
+    early_e_[2] += cx;
+    cx *= tau;
+    early_e_[3] += cx;
+  }
   live_.att.q = q;  // its Euler angles when read
   live_euler_stale_ = true;
   live_from_att_ = false;
@@ -509,6 +551,8 @@ void StrideEstimator::on_sample_in_motion(const Buffered& b, bool still) {
     return;
   }
   ++still_run_;
+  if (still_run_ == early_n_ && !early_done_)  // early_n_ != 0 only with D = 1: last_ff
+    make_early(seg_.size() - still_run_);
   if (still_run_ < (last_ff ? end_n_ : min_still_n_))
     return;
   const std::size_t onset = seg_.size() - still_run_;  // onset of the foot-flat
@@ -519,6 +563,97 @@ void StrideEstimator::on_sample_in_motion(const Buffered& b, bool still) {
     return;
   }
   end_interval(onset);
+}
+
+// The early estimate, early_n_ samples into the new foot-flat (`onset` its first sample), at
+// k = M, the newest sample: the stride end_interval would give if the interval ended here,
+// without a pass over the interval.
+//  - End reference, error quaternion (7) and its weight: as in end_interval, over the
+//    settled samples of the foot-flat so far. r = φ u is q^e's rotation vector.
+//  - SLERP (8, 9) turns x_k by ρ_k φ about u: R(ρφ) x = x + sin(ρφ) u×x + (1 - cos ρφ)
+//    u×(u×x) ≈ x + ρ r×x + ½ ρ² r×(r×x), with ρ_k = τ_k / T (T = t_M - t_0). The terms left
+//    out are of the order (ρφ)³/6: 2e-5 of |x| at φ = 3°.
+//  - Eq. (5) and the trapezoidal velocity: v'_M = Σ c_k a_k
+//      = E_0 + b×E_1 + ½ b×(b×E_2) - g_r T,                b = r / T,
+//    and Σ c_k τ_k a_k = E_1 + b×E_2 + ½ b×(b×E_3) - g_r T²/2.
+//  - Position (6) with the drift of the velocity removed: p_M = P'_M - (T/2) v'_M, and the
+//    trapezoid of the trapezoid is P'_M = Σ c_k (T - τ_k) a_k + ¼ Σ_k T_k² (a_k - a_{k-1})
+//    (T_k = t_k - t_{k-1}); the last sum, some micrometres, is left out:
+//      p_M = (T/2) Σ c_k a_k - Σ c_k τ_k a_k.
+void StrideEstimator::make_early(std::size_t onset) {
+  early_done_ = true;
+  const std::size_t m = seg_.size() - 1;
+  const Buffered& b0 = seg_.front();
+  const Buffered& bm = seg_[m];
+  const double span = bm.s.t_s - b0.s.t_s;
+  std::array<Eigen::Vector3d, 4> e = early_e_;
+  {
+    Eigen::Vector3d cx = (0.5 * (bm.s.t_s - early_t_before_)) * bm.x_r;  // c_M x_M
+    e[0] += cx;
+    cx *= span;
+    e[1] += cx;
+    cx *= span;
+    e[2] += cx;
+    cx *= span;
+    e[3] += cx;
+  }
+  Eigen::Vector3d f_r = Eigen::Vector3d::Zero();  // direction only: the gain does not matter
+  for (std::size_t k = onset + settle_n_; k <= m; ++k)
+    f_r += seg_[k].x_r;
+  const Quaternion q_m = normalized(bm.q);
+  const Quaternion q_ref = s_.end_reference == EndReference::kStartAttitude
+                               ? b0.q
+                               : tilt_with_yaw(rotate_to_body(q_m, f_r), yaw_of(q_m));
+  Quaternion qe = q_ref * conjugate(q_m);
+  if (qe.q0 < 0.0)
+    qe = -qe;
+  const double correction = rotation_angle(qe);
+  const double weight = end_weight(span);
+  if (weight < 1.0)
+    qe = normalized(slerp_from_identity(qe, weight));
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();  // r / T
+  if (s_.slerp && span > 0.0) {
+    const double sn = qe.e.norm();
+    const double half_angle = std::atan2(sn, qe.q0);
+    b = (sn > 0.0 ? Eigen::Vector3d(qe.e * (2.0 * half_angle / sn)) : Eigen::Vector3d(2.0 * qe.e)) /
+        span;
+  }
+  const Eigen::Vector3d g_r(0.0, 0.0, s_.gravity_mps2);
+  const Eigen::Vector3d sum_a = e[0] + b.cross(e[1]) + 0.5 * b.cross(b.cross(e[2])) - span * g_r;
+  const Eigen::Vector3d sum_tau_a =
+      e[1] + b.cross(e[2]) + 0.5 * b.cross(b.cross(e[3])) - (0.5 * span * span) * g_r;
+  const Eigen::Vector3d p_m = 0.5 * span * sum_a - sum_tau_a;
+
+  EarlyStride r;
+  r.index = stride_index_;
+  r.t_s = bm.s.t_s;
+  r.t_start_s = stance_onset_t_;
+  r.t_heel_off_s = seg_[heel_off_k_].s.t_s;
+  r.t_end_s = seg_[onset].s.t_s;
+  r.duration_s = r.t_end_s - r.t_start_s;
+  r.stance_s = r.t_heel_off_s - r.t_start_s;
+  r.swing_s = r.t_end_s - r.t_heel_off_s;
+  r.displacement_r = p_m;
+  r.length_m = p_m.head<2>().norm();
+  const Quaternion qu_m = s_.slerp ? renormalized(qe * bm.q) : renormalized(bm.q);
+  const double yaw_start = s_.stance_alignment == StanceAlignment::kTracked
+                               ? stance_onset_yaw_
+                               : yaw_of(renormalized(b0.q));
+  r.heading_change_rad = wrap_angle(yaw_of(qu_m) - yaw_start);
+  r.speed_mps = r.duration_s > 0.0 ? r.length_m / r.duration_s : 0.0;
+  r.slerp_correction_rad = correction;
+  r.reasons = seg_reasons_;
+  if (r.swing_s < s_.min_swing_s)
+    r.reasons |= kTooShort;
+  out_early_.push_back(r);
+}
+
+// The weight of the end reference against the gyro over an interval of `span` seconds (see
+// end_interval).
+double StrideEstimator::end_weight(double span) const {
+  const double sigma_d = s_.gyro_bias_sd_radps * span;
+  const double var_m = s_.end_tilt_sd_rad * s_.end_tilt_sd_rad;
+  return var_m > 0.0 ? sigma_d * sigma_d / (sigma_d * sigma_d + var_m) : 1.0;
 }
 
 // A motion longer than max_swing_s: report an invalid stride, drop the samples, and wait
@@ -583,7 +718,9 @@ void StrideEstimator::end_interval(std::size_t onset) {
       track_r *= forget_factor(std::max(0.0, seg_[k].s.t_s - seg_[k - 1].s.t_s));
     if (!settled)
       continue;
-    const Eigen::Vector3d fk_r = rotate_to_ref(seg_[k].q, seg_[k].s.f_b);
+    // x_k is A(q_k)ᵀ f_k when the gain is 1 (the default), exactly.
+    const Eigen::Vector3d fk_r =
+        gain_int_ == 1.0 ? seg_[k].x_r : rotate_to_ref(seg_[k].q, seg_[k].s.f_b);
     f_r += fk_r;
     if (track)
       track_r += fk_r;
@@ -604,9 +741,7 @@ void StrideEstimator::end_interval(std::size_t onset) {
   // remaining bias may have built up over the interval and σ_m the error of the reference.
   // σ_m = 0 (an exact end condition, the paper's assumption) gives w = 1, eqs. (7–9) as
   // written; w < 1 spreads that fraction of the error rotation.
-  const double sigma_d = s_.gyro_bias_sd_radps * span;
-  const double var_m = s_.end_tilt_sd_rad * s_.end_tilt_sd_rad;
-  const double weight = var_m > 0.0 ? sigma_d * sigma_d / (sigma_d * sigma_d + var_m) : 1.0;
+  const double weight = end_weight(span);
   if (weight < 1.0)
     qe = normalized(slerp_from_identity(qe, weight));
   const SlerpFromIdentity slerp_path(qe);  // eq. (8), from [1, 0, 0, 0]
@@ -632,9 +767,10 @@ void StrideEstimator::end_interval(std::size_t onset) {
     for (std::size_t k = 0; k <= m; ++k) {
       const Buffered& bk = seg_[k];
       const double rho = rho_of(k);
-      // A(q^u_k)ᵀ = A(q_k)ᵀ A(q^i_k)ᵀ: two rotations cost less than forming q^u_k, which is
-      // formed only where it is read (qu_at).
-      const Eigen::Vector3d fk_r = rotate_to_ref(bk.q, gain_int_ * bk.s.f_b);
+      // A(q^u_k)ᵀ = A(q_k)ᵀ A(q^i_k)ᵀ: x_k = A(q_k)ᵀ f_k was formed as the sample was
+      // propagated, and two rotations cost less than forming q^u_k, which is formed only
+      // where it is read (qu_at).
+      const Eigen::Vector3d& fk_r = bk.x_r;
       const Eigen::Vector3d a = (s_.slerp ? rotate_to_ref(slerp_path.at(rho), fk_r) : fk_r) - g_r;
       if (k > 0) {
         const double half_t = 0.5 * (bk.s.t_s - seg_[k - 1].s.t_s);

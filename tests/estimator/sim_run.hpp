@@ -12,6 +12,7 @@ namespace gaitd::est::testing {
 struct SimRun {
   std::vector<StrideResult> strides;
   std::vector<TrajectoryPoint> trajectory;
+  std::vector<EarlyStride> early;
   sim::Metrics metrics;
   EstimatorCounters counters;
   std::vector<double> true_onsets;
@@ -39,6 +40,7 @@ inline SimRun run_sim(const sim::TrajectorySettings& ts, sim::ImuQuality quality
   auto take = [&out](const StrideEstimator::Output& o) {
     out.strides.insert(out.strides.end(), o.strides.begin(), o.strides.end());
     out.trajectory.insert(out.trajectory.end(), o.trajectory.begin(), o.trajectory.end());
+    out.early.insert(out.early.end(), o.early.begin(), o.early.end());
   };
   for (const RawSample& r : rec.raw)
     take(est.feed(cal.apply(r)));

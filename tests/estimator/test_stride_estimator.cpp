@@ -3,9 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <random>
+#include <string>
 #include <vector>
 
 #include <Eigen/Geometry>
@@ -590,6 +592,146 @@ TEST(BadData, ShortStridesAreInvalid) {
     EXPECT_EQ(stride_reason_string(s.reasons), "too_short");
 }
 
+// ---- Early estimates (early_still_s) ------------------------------------------------------
+
+// Every stride whose foot-flat lasts long enough gets one early estimate, early_still_s into
+// the foot-flat and before the stride itself, with the stride's index and times.
+TEST(EarlyStride, OnePerStrideBeforeItWithItsIndexAndTimes) {
+  EstimatorSettings es;
+  const auto run = run_sim({}, ImuQuality::kHigh, 25.0, kModel.table({25.0}), es, 3);
+  ASSERT_GE(run.strides.size(), 20u);
+  ASSERT_EQ(run.early.size(), run.strides.size());
+  const double period = 1.0 / es.rate_hz;
+  for (std::size_t i = 0; i < run.strides.size(); ++i) {
+    const EarlyStride& e = run.early[i];
+    const StrideResult& s = run.strides[i];
+    EXPECT_EQ(e.index, s.index);
+    EXPECT_EQ(e.t_start_s, s.t_start_s);
+    EXPECT_EQ(e.t_heel_off_s, s.t_heel_off_s);
+    EXPECT_EQ(e.t_end_s, s.t_end_s);
+    // Made at the early_still_s-th sample of the foot-flat; the stride at the end_still_s-th.
+    EXPECT_NEAR(e.t_s - e.t_end_s, es.early_still_s - period, 1e-9) << "stride " << s.index;
+    EXPECT_TRUE(e.valid()) << stride_reason_string(e.reasons);
+    // Its accuracy is that of a short end window: within 2 cm here, the stride within 1.
+    EXPECT_NEAR(e.length_m, 1.10, 0.02) << "stride " << s.index;
+    EXPECT_NEAR(e.length_m, s.length_m, 0.02) << "stride " << s.index;
+  }
+}
+
+// The early estimate is the stride an interval ending early_still_s into the foot-flat gives
+// (end_interval's pass over the interval), from running sums: compared on the first stride,
+// the one both estimators start alike. Cases with large SLERP corrections (a table for
+// 25 °C used at 40 °C, a fair-grade unit, turns) test the second-order terms.
+TEST(EarlyStride, MatchesTheStrideOfAnIntervalEndingThere) {
+  struct Case {
+    const char* name;
+    sim::TrajectorySettings ts;
+    ImuQuality quality;
+    double temp_c;
+    bool slerp;
+  };
+  sim::TrajectorySettings turning;
+  turning.heading_change_rad = 20.0 * kDeg;
+  turning.stance_turn_rad = 10.0 * kDeg;
+  const std::vector<Case> cases = {
+      {"noiseless", {}, ImuQuality::kNoiseless, 25.0, true},
+      {"high grade at 30 C", {}, ImuQuality::kHigh, 30.0, true},
+      {"fair grade at 28 C", {}, ImuQuality::kFair, 28.0, true},
+      {"turning, fair grade at 27 C", turning, ImuQuality::kFair, 27.0, true},
+      {"no SLERP", {}, ImuQuality::kFair, 28.0, false},
+  };
+  double largest_correction = 0.0;
+  for (const Case& c : cases) {
+    for (std::uint64_t seed = 1; seed <= 3; ++seed) {
+      EstimatorSettings early_es;
+      early_es.slerp = c.slerp;
+      EstimatorSettings short_es = early_es;
+      short_es.end_still_s = early_es.early_still_s;
+      short_es.early_still_s = 0.0;
+      const CalibrationTable table(kModel.table({25.0}));
+      const auto a = run_sim(c.ts, c.quality, c.temp_c, table, early_es, seed);
+      const auto b = run_sim(c.ts, c.quality, c.temp_c, table, short_es, seed);
+      EXPECT_TRUE(b.early.empty());
+      ASSERT_FALSE(a.early.empty()) << c.name;
+      ASSERT_FALSE(b.strides.empty()) << c.name;
+      const EarlyStride& e = a.early.front();
+      const StrideResult& s = b.strides.front();
+      SCOPED_TRACE(std::string(c.name) + ", seed " + std::to_string(seed));
+      EXPECT_EQ(e.index, s.index);
+      EXPECT_EQ(e.t_end_s, s.t_end_s);
+      EXPECT_EQ(e.t_heel_off_s, s.t_heel_off_s);
+      EXPECT_NEAR(e.slerp_correction_rad, s.slerp_correction_rad, 1e-12);
+      EXPECT_NEAR((e.displacement_r - s.displacement_r).norm(), 0.0, 2e-5);
+      EXPECT_NEAR(e.length_m, s.length_m, 2e-5);
+      EXPECT_NEAR(e.heading_change_rad, s.heading_change_rad, 1e-9);
+      EXPECT_EQ(e.reasons, s.reasons);
+      largest_correction = std::max(largest_correction, s.slerp_correction_rad);
+    }
+  }
+  // The cases did exercise the SLERP's terms.
+  EXPECT_GT(largest_correction, 2.0 * kDeg);
+}
+
+TEST(EarlyStride, NoneWhenOffOrNotBeforeTheStride) {
+  auto early_count = [](EstimatorSettings es) {
+    return run_sim({}, ImuQuality::kNoiseless, 25.0, kModel.table({25.0}), es, 1).early.size();
+  };
+  EstimatorSettings es;
+  EXPECT_GT(early_count(es), 10u);
+  es.early_still_s = 0.0;
+  EXPECT_EQ(early_count(es), 0u);
+  es.early_still_s = 0.3;  // as late as the stride itself
+  EXPECT_EQ(early_count(es), 0u);
+  es = {};
+  es.cycles_per_update = 2;
+  EXPECT_EQ(early_count(es), 0u);
+  // A foot-flat shorter than early_still_s ends the interval at its last still sample: the
+  // stride comes as soon as an early estimate would, and there is none.
+  sim::TrajectorySettings brisk;
+  brisk.relative_stance = 0.35;
+  es = {};
+  es.early_still_s = 0.5;
+  es.end_still_s = 0.8;
+  const auto run = run_sim(brisk, ImuQuality::kNoiseless, 25.0, kModel.table({25.0}), es, 1);
+  EXPECT_GT(run.strides.size(), 10u);
+  EXPECT_TRUE(run.early.empty());
+}
+
+// A recording that ends early in a foot-flat (after its early estimate, before the end
+// window is full): the stride is kept, ending at the last still sample.
+TEST(EarlyStride, TheRecordingEndingInAFootFlatKeepsItsStride) {
+  const sim::TrajectorySettings ts;
+  const sim::Trajectory traj(ts);
+  const sim::SensorModel model(sim::SensorModelSettings::quality(ImuQuality::kNoiseless));
+  const sim::Recording rec = sim::simulate(traj, model, 25.0, 1);
+  const std::vector<double> onsets = traj.foot_flat_onsets();
+  ASSERT_GE(onsets.size(), 6u);
+  const double cut = onsets[5] + 0.15;  // the early estimate is out, the stride not yet
+  EstimatorSettings es;
+  StrideEstimator est(es);
+  Calibrator cal(CalibrationTable(kModel.table({25.0})));
+  std::vector<StrideResult> strides;
+  std::vector<EarlyStride> early;
+  auto take = [&](const StrideEstimator::Output& o) {
+    strides.insert(strides.end(), o.strides.begin(), o.strides.end());
+    early.insert(early.end(), o.early.begin(), o.early.end());
+  };
+  for (const RawSample& r : rec.raw) {
+    if (r.t_s > cut)
+      break;
+    take(est.feed(cal.apply(r)));
+  }
+  ASSERT_FALSE(early.empty());
+  ASSERT_FALSE(strides.empty());
+  EXPECT_EQ(early.back().index, strides.back().index + 1);  // its stride is still to come
+  take(est.finish());
+  ASSERT_EQ(strides.size(), early.size());
+  EXPECT_EQ(strides.back().index, early.back().index);
+  EXPECT_TRUE(strides.back().valid());
+  EXPECT_NEAR(strides.back().length_m, 1.10, 0.01);
+  EXPECT_NEAR(strides.back().t_end_s, onsets[5], 0.05);
+}
+
 TEST(StrideEstimatorSettings, ValidateSaysWhatIsWrong) {
   EstimatorSettings s;
   EXPECT_EQ(s.validate(), "");
@@ -598,7 +740,9 @@ TEST(StrideEstimatorSettings, ValidateSaysWhatIsWrong) {
   s.max_swing_s = 0.1;
   s.stance_bias_gain = 0.0;
   s.stance_bias_max_sd_radps = -1.0;
+  s.early_still_s = 0.01;  // shorter than min_still_s
   const std::string e = s.validate();
+  EXPECT_NE(e.find("early_still_s"), std::string::npos);
   EXPECT_NE(e.find("stance_bias_gain"), std::string::npos);
   EXPECT_NE(e.find("stance_bias_max_sd_radps"), std::string::npos);
   EXPECT_NE(e.find("cycles_per_update"), std::string::npos);

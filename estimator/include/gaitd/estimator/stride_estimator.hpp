@@ -18,6 +18,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <span>
@@ -68,10 +69,19 @@ struct EstimatorSettings {
   double stance_gravity_tau_s = 1.0;  // kTracked: forgetting time of the gravity average, s
   double gravity_mps2 = 9.81;         // |g_r|, m/s²
   double min_still_s = 0.05;          // a foot-flat shorter than this is not a foot-flat
-  double end_still_s = 0.30;       // the interval ends this long into the new foot-flat, or at its
-                                   // last still sample if it ends sooner (at least min_still_s):
-                                   // null velocity holds there, and the end tilt is measured
-                                   // over it
+  double end_still_s = 0.30;  // the interval ends this long into the new foot-flat, or at its
+                              // last still sample if it ends sooner (at least min_still_s):
+                              // null velocity holds there, and the end tilt is measured
+                              // over it
+  // An early estimate of each stride (EarlyStride) this long into the new foot-flat, for
+  // biofeedback: the stride itself needs end_still_s of it (330 ms from the foot-flat's onset
+  // to the announcement by default), the early estimate early_still_s (90 ms). It is the
+  // stride the interval would give if it ended there (to second order in the SLERP's angle,
+  // from sums kept as the samples arrive, so it costs no pass over the interval). 0 = none;
+  // otherwise at least min_still_s. Not made when it would not come before the stride (a
+  // foot-flat shorter than early_still_s, or early_still_s >= end_still_s), nor with
+  // cycles_per_update = 2.
+  double early_still_s = 0.06;
   double settle_s = 0.025;         // foot-flat samples left out of the accelerometer means
                                    // after a detected onset (the foot may still settle);
                                    // must be shorter than min_still_s
@@ -157,6 +167,7 @@ class StrideEstimator {
   struct Output {
     std::span<const StrideResult> strides;        // strides completed by this call
     std::span<const TrajectoryPoint> trajectory;  // samples finalised by this call
+    std::span<const EarlyStride> early;           // early estimates made by this call
   };
 
   // Precondition: settings.validate() is empty (checked; an invalid setting throws
@@ -167,8 +178,9 @@ class StrideEstimator {
   Output feed(const ImuSample& sample);
 
   // End of the recording: labels and processes the samples the detector still holds. A
-  // motion in progress has no end foot-flat: it is not a stride, and its samples are not
-  // reported in the trajectory.
+  // motion whose end foot-flat had begun (at least min_still_s of it) ends there, as when the
+  // foot moves again before the end window is full. A motion in progress has no end
+  // foot-flat: it is not a stride, and its samples are not reported in the trajectory.
   Output finish();
 
   const EstimatorCounters& counters() const { return counters_; }
@@ -218,6 +230,9 @@ class StrideEstimator {
     ImuSample s;
     std::uint64_t index = 0;
     Quaternion q;  // propagated attitude q_k (eq. 3)
+    // In an integration interval: the specific force in R along the propagated attitude,
+    // x_k = A(q_k)ᵀ (gain f_b,k), before the SLERP correction (eq. 5 takes it from here).
+    Eigen::Vector3d x_r{0, 0, 0};
   };
 
   void process(const ImuSample& sample, bool still);
@@ -228,6 +243,8 @@ class StrideEstimator {
   void start_motion();
   void append_propagated(const Buffered& b);
   void end_interval(std::size_t onset);
+  void make_early(std::size_t onset);
+  double end_weight(double span) const;
   void drop_interval();
   void begin_stance(const Buffered& b, bool use_accel, bool emitted = false);
   void add_to_stance(const Buffered& b, bool use_accel, bool emitted = false);
@@ -256,6 +273,7 @@ class StrideEstimator {
   EstimatorSettings s_;
   std::variant<GyroPhaseDetector, ShoeDetector> detector_;
   std::size_t end_n_ = 1;
+  std::size_t early_n_ = 0;  // foot-flat samples before the early estimate; 0 = none
   std::size_t min_still_n_ = 1, min_motion_n_ = 1, max_seg_n_ = 1, settle_n_ = 0, preroll_n_ = 0;
   EstimatorCounters counters_;
   State state_ = State::kWaitStill;
@@ -368,6 +386,15 @@ class StrideEstimator {
   bool inner_stance_ = false;                // D = 2: inside the intermediate foot-flat
   std::vector<std::size_t> inner_ff_;        // D = 2: onsets of intermediate foot-flats
   std::vector<std::size_t> inner_heel_off_;  // D = 2: the heel-offs that follow them
+
+  // early_still_s: trapezoidal sums over the interval so far, with τ_k = t_k - t_0 and the
+  // trapezoid's weights c_k: E_n = Σ_k c_k τ_k^n x_k, n = 0..3. Sample k's weight is known
+  // once sample k + 1 has arrived (append_propagated), so the sums stop one sample short
+  // (make_early adds it).
+  std::array<Eigen::Vector3d, 4> early_e_{};
+  double early_t_before_ = 0.0;  // t_{k-1} for the newest sample k (t_0 at k = 0)
+  bool early_done_ = false;      // the early estimate of this interval was made
+  std::vector<EarlyStride> out_early_;
 
   // Work arrays for end_interval (kept to avoid allocations per stride).
   std::vector<Eigen::Vector3d> pv_;  // P'_k: the position before the velocity's drift is removed

@@ -106,6 +106,29 @@ struct StrideResult {
   bool valid() const { return reasons == kStrideValid; }
 };
 
+// The early estimate of a stride (EstimatorSettings::early_still_s), for biofeedback: made
+// early_still_s into the new foot-flat, before the stride's own end window (end_still_s) is
+// complete, as if the integration interval ended there. The StrideResult of the same stride
+// (the same index) follows and supersedes it: only that one is the record. Its accuracy is
+// that of a short end window (docs/performance.md, "Algorithmic delay").
+struct EarlyStride {
+  std::uint64_t index = 0;                  // the index its StrideResult will have
+  double t_s = 0.0;                         // time of the sample it was made at, s
+  double t_start_s = 0.0;                   // as in StrideResult, s
+  double t_heel_off_s = 0.0;                // s
+  double t_end_s = 0.0;                     // onset of the new foot-flat, s
+  double duration_s = 0.0;                  // t_end - t_start, s
+  double stance_s = 0.0;                    // t_heel_off - t_start, s
+  double swing_s = 0.0;                     // t_end - t_heel_off, s
+  double length_m = 0.0;                    // horizontal displacement, m
+  Eigen::Vector3d displacement_r{0, 0, 0};  // 3-D displacement, in R, m
+  double heading_change_rad = 0.0;          // yaw(t_s) - yaw(start), wrapped to (-π, π], rad
+  double speed_mps = 0.0;                   // length / duration, m/s
+  double slerp_correction_rad = 0.0;        // rotation angle of its error quaternion q^e (eq. 7)
+  std::uint32_t reasons = kStrideValid;     // StrideReason bits so far; 0 = valid
+  bool valid() const { return reasons == kStrideValid; }
+};
+
 // Corrected attitude and position of one sample (optional output).
 struct TrajectoryPoint {
   std::uint64_t sample_index = 0;  // 0-based index of the sample since the estimator started
