@@ -69,6 +69,7 @@ constexpr auto kEstimatorKeys = std::to_array<std::string_view>({"detector",
                                                                  "min_still_s",
                                                                  "settle_s",
                                                                  "end_still_s",
+                                                                 "early_still_s",
                                                                  "preroll_s",
                                                                  "min_motion_s",
                                                                  "min_swing_s",
@@ -519,6 +520,7 @@ class Reader {
     opt_number(t, p, "min_still_s", &s.min_still_s, Bound::kPositive);
     opt_number(t, p, "settle_s", &s.settle_s, Bound::kNonNegative);
     opt_number(t, p, "end_still_s", &s.end_still_s, Bound::kNonNegative);
+    opt_number(t, p, "early_still_s", &s.early_still_s, Bound::kNonNegative);
     opt_number(t, p, "preroll_s", &s.preroll_s, Bound::kNonNegative);
     opt_number(t, p, "min_motion_s", &s.min_motion_s, Bound::kPositive);
     opt_number(t, p, "min_swing_s", &s.min_swing_s, Bound::kNonNegative);

@@ -399,6 +399,8 @@ void Daemon::start_sensors() {
 // flushed.
 void Daemon::finish_sensor(Sensor& s) {
   const auto out = s.estimator.finish();
+  for (const est::EarlyStride& e : out.early)
+    on_early(s, e);
   for (const est::StrideResult& r : out.strides)
     on_stride(s, r);
   if (s.recorder)
@@ -581,12 +583,36 @@ void Daemon::on_sample(Sensor& s, const est::RawSample& raw) {
     cal.f_b = s.cfg.mounting * cal.f_b;
   }
   const auto out = s.estimator.feed(cal);
+  for (const est::EarlyStride& e : out.early)
+    on_early(s, e);
   for (const est::StrideResult& r : out.strides)
     on_stride(s, r);
   if (attitude_watchers_ > 0)
     send_attitude(s);
   if (s.state != client::DeviceState::kStreaming)
     update_state(s, s.last_sample);
+}
+
+// The early estimate of the stride that will take s.next_index, to watchers that want it.
+// Not stored: it is a preview, superseded by the STRIDE (stored, then announced) that
+// follows; like ATT it is telemetry, the first to go when a client's queue fills.
+void Daemon::on_early(Sensor& s, const est::EarlyStride& e) {
+  if (early_watchers_ == 0)
+    return;
+  client::EarlyRecord rec;
+  rec.device = s.cfg.name;
+  rec.index = s.next_index;
+  rec.session = session_;
+  rec.time_unix_s = unix_now();
+  rec.early = e;
+  const std::string text = client::line(client::early(rec));
+  server_->broadcast(text, Priority::kTelemetry, [this, &s](ClientServer::ClientId id) {
+    auto it = clients_.find(id);
+    if (it == clients_.end())
+      return false;
+    const client::WatchState& w = it->second.watch;
+    return w.enable && w.early && (!w.device || *w.device == s.cfg.name);
+  });
 }
 
 // Persist, then announce: a client never sees a stride that a crash could lose. The commit
@@ -1009,8 +1035,11 @@ Daemon::Sensor* Daemon::find_sensor(const std::string& name) {
 
 void Daemon::update_watchers() {
   attitude_watchers_ = 0;
-  for (const auto& [id, c] : clients_)
+  early_watchers_ = 0;
+  for (const auto& [id, c] : clients_) {
     attitude_watchers_ += c.watch.enable && c.watch.attitude ? 1 : 0;
+    early_watchers_ += c.watch.enable && c.watch.early ? 1 : 0;
+  }
 }
 
 void Daemon::handle(ClientServer::ClientId id, const client::Request& r) {

@@ -75,6 +75,7 @@ class Daemon {
   void stop_sensors();
   void on_sample(Sensor& s, const est::RawSample& raw);
   void on_stride(Sensor& s, const est::StrideResult& r);
+  void on_early(Sensor& s, const est::EarlyStride& e);
   void announce_stride(const std::string& name, std::uint64_t index, const std::string& text,
                        const std::string& json, const StoreError* error);
   void send_attitude(Sensor& s);
@@ -122,6 +123,7 @@ class Daemon {
   std::vector<std::unique_ptr<SourceSlot>> sources_;
   std::map<ClientServer::ClientId, ClientState> clients_;
   std::size_t attitude_watchers_ = 0;
+  std::size_t early_watchers_ = 0;
   std::uint64_t store_errors_ = 0;
 
   boost::asio::signal_set signals_;

@@ -259,6 +259,18 @@ std::string stride_row(const Json& s, const FormatOptions& opt) {
       time_width(opt));
 }
 
+// An EARLY object in the stride table: no clearance (it has none), status "early".
+std::string early_row(const Json& e, const FormatOptions& opt) {
+  const std::string status = flag(e, "valid").value_or(true)
+                                 ? std::string("early")
+                                 : "early, invalid: " + str(e, "reason", "unknown");
+  return fixed_row(
+      {clock_time(e, opt), str(e, "device"), integer(e, "index"), fixed(num(e, "length_m"), 3),
+       fixed(num(e, "duration_s"), 3), fixed(num(e, "speed_mps"), 3),
+       fixed(num(e, "heading_change_deg"), 1), "-", status},
+      time_width(opt));
+}
+
 std::string att_row(const Json& a, const FormatOptions& opt) {
   std::string out = pad_right(clock_time(a, opt), time_width(opt)) + "  " +
                     pad_right(str(a, "device"), 12) + "  ATT  roll " +
@@ -315,6 +327,8 @@ std::string watch_text(const Json& w) {
   std::vector<std::string> what;
   if (flag(w, "strides").value_or(false))
     what.emplace_back("strides");
+  if (flag(w, "early").value_or(false))
+    what.emplace_back("early estimates");
   if (flag(w, "attitude").value_or(false))
     what.push_back("attitude at " + fixed(num(w, "rate"), 1) + " Hz");
   std::string list;
@@ -490,6 +504,9 @@ Step WatchPrinter::feed(std::string_view line) {
     ++data_;
     if (max_data_ > 0 && data_ >= max_data_)
       step.exit_code = 0;
+  } else if (is_class(*j, "EARLY")) {
+    if (!json_)
+      step.out = early_row(*j, opt_);  // not counted by -n: its STRIDE follows
   } else if (is_class(*j, "DROPPED")) {
     step.err = dropped_text(*j);
   } else if (is_class(*j, "ERROR")) {

@@ -34,8 +34,9 @@ std::string table(const std::vector<std::string>& header,
 // Watch output: the header, then one row per STRIDE, fixed widths (rows arrive one by one).
 std::string stride_header(const FormatOptions& opt);
 std::string stride_row(const Json& stride, const FormatOptions& opt);
-std::string att_row(const Json& att, const FormatOptions& opt);  // one compact line
-std::string device_line(const Json& device);                     // a DEVICE, one line
+std::string att_row(const Json& att, const FormatOptions& opt);      // one compact line
+std::string early_row(const Json& early, const FormatOptions& opt);  // an EARLY in the table
+std::string device_line(const Json& device);                         // a DEVICE, one line
 std::string version_text(const Json& version);
 std::string watch_text(const Json& watch);
 std::string dropped_text(const Json& dropped);

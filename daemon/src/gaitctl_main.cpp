@@ -152,6 +152,7 @@ int main(int argc, char** argv) {
   std::string watch_device;
   bool watch_attitude = false;
   bool watch_no_strides = false;
+  bool watch_early = false;
   double watch_rate = 0;
   CLI::App* watch = app.add_subcommand("watch", "Stream strides (and attitude) as they come");
   watch->add_option("--device", watch_device, "Only this sensor (default: all)")->type_name("NAME");
@@ -160,6 +161,9 @@ int main(int argc, char** argv) {
       ->type_name("HZ")
       ->check(CLI::PositiveNumber);
   watch->add_flag("--no-strides", watch_no_strides, "No STRIDE objects (with --attitude)");
+  watch->add_flag("--early", watch_early,
+                  "Also stream EARLY objects: each stride's early estimate, about 90 ms after "
+                  "the foot lands, before its STRIDE (for biofeedback; less accurate)");
 
   CLI::App* status = app.add_subcommand("status", "Daemon health and per-sensor counters");
   CLI::App* devices = app.add_subcommand("devices", "The configured sensors");
@@ -197,6 +201,7 @@ int main(int argc, char** argv) {
       watch_req.attitude = true;
     if (watch_no_strides)
       watch_req.strides = false;
+    watch_req.early = watch_early;  // gaitd's default is on; a table reads better without
     if (watch_rate > 0)
       watch_req.rate_hz = watch_rate;
     gaitd::ctl::WatchPrinter printer(max_objects, json, opt);

@@ -112,7 +112,7 @@ class Parser {
 
   void check_outputs() const {
     int to_stdout = 0;
-    for (const std::string* path : {&o_.strides, &o_.trajectory, &o_.sim.write_sensor,
+    for (const std::string* path : {&o_.strides, &o_.trajectory, &o_.early, &o_.sim.write_sensor,
                                     &o_.sim.write_truth, &o_.sim.write_calibration}) {
       if (*path == "-")
         ++to_stdout;
@@ -248,6 +248,11 @@ class Parser {
                     "time_s,qw,qx,qy,qz,px,py,pz (attitude from R onto B; position in R, m)")
         ->type_name("FILE")
         ->group(kOutput);
+    app_.add_option("--early", o_.early,
+                    "Write the early estimate of each stride (--early-still into the new "
+                    "foot-flat, before the stride itself), one JSON object per line")
+        ->type_name("FILE")
+        ->group(kOutput);
   }
 
   // An option that sets a settings field only when given, so that the estimator's own
@@ -324,6 +329,10 @@ class Parser {
     setting("--end-still", &s.end_still_s, 1.0, "s",
             "The interval ends this long into the new foot-flat (at least --min-still), or at "
             "its last still sample if it ends sooner",
+            false);
+    setting("--early-still", &s.early_still_s, 1.0, "s",
+            "The early estimate of each stride is made this long into the new foot-flat "
+            "(0 = none; at least --min-still; written with --early)",
             false);
     setting("--min-motion", &s.min_motion_s, 1.0, "s", "Shorter motions are ignored (noise), s");
     setting("--min-swing", &s.min_swing_s, 1.0, "s",

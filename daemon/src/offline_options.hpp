@@ -47,6 +47,7 @@ struct OfflineOptions {
   std::string calibration;  // calibration file; empty = unit conversion
   std::string strides = "-";
   std::string trajectory;           // empty = not written
+  std::string early;                // early estimates (JSON lines); empty = not written
   est::EstimatorSettings settings;  // rate_hz is filled in later
   SimulationOptions sim;
 };

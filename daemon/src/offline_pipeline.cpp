@@ -15,22 +15,28 @@ est::EstimatorSettings with_trajectory(est::EstimatorSettings s, const PipelineO
 
 }  // namespace
 
-OutputFiles::OutputFiles(const std::string& strides_path, const std::string& trajectory_path)
+OutputFiles::OutputFiles(const std::string& strides_path, const std::string& trajectory_path,
+                         const std::string& early_path)
     : strides_(strides_path, "strides file") {
   if (!trajectory_path.empty()) {
     trajectory_file_ = std::make_unique<OutputFile>(trajectory_path, "trajectory file");
     trajectory_ = std::make_unique<TrajectoryCsvWriter>(trajectory_file_->stream());
   }
+  if (!early_path.empty())
+    early_file_ = std::make_unique<OutputFile>(early_path, "early estimates file");
 }
 
 PipelineOutputs OutputFiles::outputs(std::vector<est::TrajectoryPoint>* collect) {
-  return {&strides_.stream(), trajectory_.get(), collect};
+  return {&strides_.stream(), trajectory_.get(), collect,
+          early_file_ ? &early_file_->stream() : nullptr};
 }
 
 void OutputFiles::close() {
   strides_.close();
   if (trajectory_file_)
     trajectory_file_->close();
+  if (early_file_)
+    early_file_->close();
 }
 
 OfflinePipeline::OfflinePipeline(est::EstimatorSettings settings, est::CalibrationTable table,
@@ -48,6 +54,11 @@ void OfflinePipeline::finish() {
 }
 
 void OfflinePipeline::deliver(const est::StrideEstimator::Output& out) {
+  for (const est::EarlyStride& e : out.early) {
+    ++early_;
+    if (out_.early != nullptr)
+      *out_.early << early_json(e) << '\n' << std::flush;
+  }
   for (const est::StrideResult& s : out.strides) {
     ++strides_;
     if (s.valid())

@@ -19,13 +19,16 @@ struct PipelineOutputs {
   std::ostream* strides = nullptr;                       // one JSON line per stride, flushed
   TrajectoryCsvWriter* trajectory = nullptr;             // one CSV row per sample
   std::vector<est::TrajectoryPoint>* collect = nullptr;  // kept in memory (for metrics)
+  std::ostream* early = nullptr;                         // one JSON line per early estimate
 };
 
-// The files a run writes: the strides (always; "-" = stdout) and the trajectory (when a path
-// is given). close() flushes and checks both; throws proto::ConfigError like OutputFile.
+// The files a run writes: the strides (always; "-" = stdout), the trajectory and the early
+// estimates (when a path is given). close() flushes and checks them; throws
+// proto::ConfigError like OutputFile.
 class OutputFiles {
  public:
-  OutputFiles(const std::string& strides_path, const std::string& trajectory_path);
+  OutputFiles(const std::string& strides_path, const std::string& trajectory_path,
+              const std::string& early_path = {});
   PipelineOutputs outputs(std::vector<est::TrajectoryPoint>* collect = nullptr);
   void close();
 
@@ -33,6 +36,7 @@ class OutputFiles {
   OutputFile strides_;
   std::unique_ptr<OutputFile> trajectory_file_;
   std::unique_ptr<TrajectoryCsvWriter> trajectory_;
+  std::unique_ptr<OutputFile> early_file_;
 };
 
 class OfflinePipeline {
@@ -48,6 +52,7 @@ class OfflinePipeline {
   const est::EstimatorCounters& counters() const { return estimator_.counters(); }
   std::uint64_t strides() const { return strides_; }
   std::uint64_t valid_strides() const { return valid_; }
+  std::uint64_t early_estimates() const { return early_; }
 
  private:
   void deliver(const est::StrideEstimator::Output& out);
@@ -57,6 +62,7 @@ class OfflinePipeline {
   PipelineOutputs out_;
   std::uint64_t strides_ = 0;
   std::uint64_t valid_ = 0;
+  std::uint64_t early_ = 0;
 };
 
 // The non-zero conditions among the counters, as "name=value" words separated by spaces

@@ -199,7 +199,7 @@ int run_candump(const OfflineOptions& o, std::ostream& log) {
     stated_how = "(the node's status frames)";
   }
 
-  OutputFiles files(o.strides, o.trajectory);
+  OutputFiles files(o.strides, o.trajectory, o.early);
   LazyPipeline pipeline(o, std::move(table), files.outputs());
   lazy = &pipeline;
   if (o.rate_hz > 0.0)

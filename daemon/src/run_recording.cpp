@@ -53,7 +53,7 @@ int run_recording(const OfflineOptions& o, std::ostream& log) {
   settings.rate_hz = o.rate_hz > 0.0 ? o.rate_hz : read_ahead_rate(reader, head);
   check_settings(settings);
 
-  OutputFiles files(o.strides, o.trajectory);
+  OutputFiles files(o.strides, o.trajectory, o.early);
   OfflinePipeline pipeline(settings, table, files.outputs());
   for (const est::RawSample& s : head)
     pipeline.feed(s);

@@ -115,7 +115,7 @@ int run_simulation(const OfflineOptions& o, std::ostream& log) {
   check_settings(settings);
   write_side_files(m, rec, table);
 
-  OutputFiles files(o.strides, o.trajectory);
+  OutputFiles files(o.strides, o.trajectory, o.early);
   std::vector<est::TrajectoryPoint> estimate;
   estimate.reserve(rec.raw.size());
   OfflinePipeline pipeline(settings, std::move(table), files.outputs(&estimate));

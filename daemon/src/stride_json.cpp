@@ -12,4 +12,12 @@ std::string stride_json(const est::StrideResult& s) {
   return j.dump(-1, ' ', false, client::Json::error_handler_t::replace);
 }
 
+std::string early_json(const est::EarlyStride& e) {
+  namespace client = proto::client;
+  client::Json j;
+  j["index"] = e.index;
+  client::add_early_fields(j, e);
+  return j.dump(-1, ' ', false, client::Json::error_handler_t::replace);
+}
+
 }  // namespace gaitd::offline

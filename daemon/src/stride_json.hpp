@@ -13,4 +13,8 @@ namespace gaitd::offline {
 // in metres, times in seconds; "reason" is present only for an invalid stride.
 std::string stride_json(const est::StrideResult& s);
 
+// The early estimate of a stride likewise (gaitd-offline --early): "index", then the fields
+// of the daemon's EARLY object (proto::client::add_early_fields).
+std::string early_json(const est::EarlyStride& e);
+
 }  // namespace gaitd::offline

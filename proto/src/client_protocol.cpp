@@ -261,6 +261,8 @@ std::variant<Request, RequestError> build_watch(const InJson& j) {
       p = get_bool(v, "WATCH", k, r.enable);
     } else if (k == "strides") {
       p = get_bool(v, "WATCH", k, r.strides);
+    } else if (k == "early") {
+      p = get_bool(v, "WATCH", k, r.early);
     } else if (k == "attitude") {
       p = get_bool(v, "WATCH", k, r.attitude);
     } else if (k == "rate") {
@@ -515,6 +517,8 @@ std::string request_text(const Request& request) {
       j["enable"] = *w->enable;
     if (w->strides)
       j["strides"] = *w->strides;
+    if (w->early)
+      j["early"] = *w->early;
     if (w->attitude)
       j["attitude"] = *w->attitude;
     if (w->rate_hz)
@@ -546,6 +550,8 @@ WatchState apply_watch(const WatchState& current, const WatchReq& request) {
   }
   if (request.strides)
     s.strides = *request.strides;
+  if (request.early)
+    s.early = *request.early;
   if (request.attitude)
     s.attitude = *request.attitude;
   if (request.rate_hz)
@@ -636,6 +642,7 @@ Json watch(const WatchState& state) {
   j["class"] = "WATCH";
   j["enable"] = state.enable;
   j["strides"] = state.strides;
+  j["early"] = state.early;
   j["attitude"] = state.attitude;
   put_number(j, "rate", state.rate_hz, kRateDecimals);
   if (state.device)
@@ -651,6 +658,37 @@ Json stride(const StrideRecord& record) {
   j["session"] = record.session;
   j["time"] = iso_time(record.time_unix_s);
   add_stride_fields(j, record.result);
+  return j;
+}
+
+void add_early_fields(Json& j, const est::EarlyStride& e) {
+  const auto t = [](double x) { return rounded(x, kTimeDecimals); };
+  const auto m = [](double x) { return rounded(x, kLengthDecimals); };
+  j["t_s"] = t(e.t_s);
+  j["t_start_s"] = t(e.t_start_s);
+  j["t_heel_off_s"] = t(e.t_heel_off_s);
+  j["t_end_s"] = t(e.t_end_s);
+  j["duration_s"] = t(e.duration_s);
+  j["stance_s"] = t(e.stance_s);
+  j["swing_s"] = t(e.swing_s);
+  j["length_m"] = m(e.length_m);
+  j["displacement_m"] = vec(e.displacement_r, kLengthDecimals);
+  j["heading_change_deg"] = rounded(e.heading_change_rad * kRadToDeg, kAngleDecimals);
+  j["speed_mps"] = rounded(e.speed_mps, kLengthDecimals);
+  j["slerp_correction_deg"] = rounded(e.slerp_correction_rad * kRadToDeg, kAngleDecimals);
+  j["valid"] = e.valid();
+  if (!e.valid())
+    j["reason"] = est::stride_reason_string(e.reasons);
+}
+
+Json early(const EarlyRecord& record) {
+  Json j;
+  j["class"] = "EARLY";
+  j["device"] = record.device;
+  j["index"] = record.index;
+  j["session"] = record.session;
+  j["time"] = iso_time(record.time_unix_s);
+  add_early_fields(j, record.early);
   return j;
 }
 

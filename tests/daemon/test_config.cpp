@@ -283,6 +283,7 @@ end_reference = "start"
 gravity_mps2 = 9.8
 min_still_s = 0.1
 settle_s = 0.02
+early_still_s = 0.12
 preroll_s = 0.0
 min_motion_s = 0.2
 min_swing_s = 0.3
@@ -321,6 +322,7 @@ gamma = 2.0
   EXPECT_EQ(e.shoe_detector.gravity_mps2, 9.8);  // follows [estimator] gravity_mps2
   EXPECT_EQ(e.min_still_s, 0.1);
   EXPECT_EQ(e.settle_s, 0.02);
+  EXPECT_EQ(e.early_still_s, 0.12);
   EXPECT_EQ(e.preroll_s, 0.0);
   EXPECT_EQ(e.min_motion_s, 0.2);
   EXPECT_EQ(e.min_swing_s, 0.3);
@@ -335,7 +337,7 @@ gamma = 2.0
   EXPECT_NEAR(e.shoe_detector.sigma_gyro_radps, 18.0 * kPi / 180.0, 1e-15);
   EXPECT_EQ(e.shoe_detector.gamma, 2.0);
   EXPECT_EQ(c.estimator_for(c.sensors[0]).rate_hz, 200.0);
-  EXPECT_EQ(c.sensors[0].line, 39U);
+  EXPECT_EQ(c.sensors[0].line, 40U);
 }
 
 TEST_F(ConfigTest, SimKeysAndShoeGravityOfItsOwn) {

@@ -46,6 +46,19 @@ Json a_stride(std::uint64_t index = 1234, bool valid = true) {
   return client::stride(r);
 }
 
+Json an_early() {
+  client::EarlyRecord r;
+  r.device = "left_foot";
+  r.index = 1235;
+  r.session = 3;
+  r.time_unix_s = kT0;
+  r.early.duration_s = 1.32;
+  r.early.length_m = 1.0891;
+  r.early.speed_mps = 1.0891 / 1.32;
+  r.early.heading_change_rad = -9.5 * est::kDegToRad;
+  return client::early(r);
+}
+
 Json an_att() {
   client::AttRecord a;
   a.device = "left_foot";
@@ -107,6 +120,11 @@ TEST(GaitctlFormat, StrideRowsLineUpWithTheHeader) {
             "12.5  valid\n");
   EXPECT_EQ(header.find("STATUS"), row.find("valid"));
   EXPECT_EQ(header.find("CLEAR_CM") + 8, row.find("12.5") + 4);  // right-aligned
+
+  EXPECT_EQ(early_row(an_early(), kUtc),
+            "16:50:14.123  left_foot        1235     1.089   1.320      0.825       -9.5      "
+            "   -  early\n");
+  EXPECT_EQ(header.find("STATUS"), early_row(an_early(), kUtc).find("early"));
 
   const std::string bad = stride_row(a_stride(7, false), kUtc);
   EXPECT_NE(bad.find("invalid: too_short"), std::string::npos) << bad;
@@ -211,9 +229,12 @@ TEST(GaitctlFormat, StridesAndPoll) {
 }
 
 TEST(GaitctlFormat, VersionWatchDuration) {
-  EXPECT_EQ(version_text(client::version("0.4.0")), "gaitd 0.4.0, protocol 1.2\n");
+  EXPECT_EQ(version_text(client::version("0.4.0")), "gaitd 0.4.0, protocol 1.3\n");
   client::WatchState w;
   w.enable = true;
+  EXPECT_EQ(watch_text(client::watch(w)),
+            "# watching strides and early estimates on all devices\n");
+  w.early = false;
   EXPECT_EQ(watch_text(client::watch(w)), "# watching strides on all devices\n");
   w.attitude = true;
   w.rate_hz = 5;
@@ -231,8 +252,9 @@ TEST(GaitctlWatchPrinter, CountsDataObjectsOnly) {
   WatchPrinter p(2, false, kUtc);
   client::WatchState w;
   w.enable = true;
+  w.early = false;
   Step s = p.feed(text(client::version("0.4.0")));
-  EXPECT_EQ(s.out, "# gaitd 0.4.0, protocol 1.2\n");
+  EXPECT_EQ(s.out, "# gaitd 0.4.0, protocol 1.3\n");
   EXPECT_FALSE(s.exit_code);
   s = p.feed(text(client::devices({a_device()})));
   EXPECT_EQ(s.out.rfind("DEVICE left_foot: streaming", 0), 0u);
@@ -248,6 +270,10 @@ TEST(GaitctlWatchPrinter, CountsDataObjectsOnly) {
   s = p.feed(R"({"class":"DROPPED","lines":5,"total":9})");  // protocol 1.0: no "att"
   EXPECT_EQ(s.err,
             "gaitctl: gaitd dropped 5 lines for this client (9 in all): it reads too slowly\n");
+  // EARLY: a row in the table, not counted (its STRIDE follows).
+  s = p.feed(text(an_early()));
+  EXPECT_EQ(s.out, early_row(an_early(), kUtc));
+  EXPECT_FALSE(s.exit_code);
   s = p.feed(text(a_stride()));
   EXPECT_EQ(s.out, stride_row(a_stride(), kUtc));
   EXPECT_FALSE(s.exit_code);
@@ -285,7 +311,7 @@ TEST(GaitctlWatchPrinter, JsonShutdownErrorAndVersionMismatch) {
   v2["proto_minor"] = 0;
   const Step old = t.feed(text(v2));
   EXPECT_EQ(old.exit_code, 1);
-  EXPECT_EQ(old.err, "gaitctl: gaitd speaks protocol 2.0, this gaitctl speaks 1.2\n");
+  EXPECT_EQ(old.err, "gaitctl: gaitd speaks protocol 2.0, this gaitctl speaks 1.3\n");
 }
 
 TEST(GaitctlReplyPrinter, WaitsForItsReply) {

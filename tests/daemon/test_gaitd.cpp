@@ -117,6 +117,65 @@ TEST(Gaitd, TwoSimulatedFeetStreamStridesToAWatcher) {
   EXPECT_EQ(g.child().wait(), 0) << g.log();
 }
 
+// EARLY (protocol 1.3): each stride's early estimate comes before its STRIDE, with the index
+// the STRIDE will have; a watch with "early":false gets none.
+TEST(Gaitd, AnnouncesAnEarlyEstimateBeforeEachStride) {
+  TempDir dir;
+  GaitdChild g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
+  Client c(dir / "gaitd.sock");
+  Client quiet(dir / "gaitd.sock");
+  c.send("?WATCH={\"enable\":true};\n");
+  quiet.send("?WATCH={\"enable\":true,\"early\":false};\n");
+  auto w = c.next("WATCH");
+  ASSERT_TRUE(w);
+  EXPECT_EQ((*w)["early"], true);
+  auto wq = quiet.next("WATCH");
+  ASSERT_TRUE(wq);
+  EXPECT_EQ((*wq)["early"], false);
+
+  std::optional<Json> early;
+  std::size_t pairs = 0;
+  const auto end = Clock::now() + 20s;
+  while (pairs < 4 && Clock::now() < end) {
+    auto j = c.object(std::chrono::duration_cast<std::chrono::milliseconds>(end - Clock::now()));
+    if (!j)
+      break;
+    if ((*j)["class"] == "EARLY") {
+      EXPECT_FALSE(early) << "two EARLY objects without a STRIDE between them";
+      early = *j;
+    } else if ((*j)["class"] == "STRIDE") {
+      if (!early) {
+        EXPECT_EQ(pairs, 0u) << "a STRIDE without its EARLY: " << j->dump();
+        continue;  // the first stride may have begun before the watch
+      }
+      const Json& e = *early;
+      EXPECT_EQ(e["device"], (*j)["device"]);
+      EXPECT_EQ(e["index"], (*j)["index"]);
+      EXPECT_EQ(e["session"], (*j)["session"]);
+      EXPECT_EQ(e["t_end_s"], (*j)["t_end_s"]);
+      EXPECT_EQ(e["t_heel_off_s"], (*j)["t_heel_off_s"]);
+      EXPECT_EQ(e["valid"], true) << e.dump();
+      EXPECT_NEAR(e["length_m"].get<double>(), kStrideM, 0.02) << e.dump();
+      // Made early_still_s (0.06 s) into the foot-flat, the STRIDE end_still_s (0.3 s).
+      EXPECT_NEAR(e["t_s"].get<double>() - e["t_end_s"].get<double>(), 0.055, 0.006);
+      EXPECT_FALSE(e.contains("max_clearance_m"));
+      early.reset();
+      ++pairs;
+    }
+  }
+  EXPECT_EQ(pairs, 4u);
+  // The quiet watcher got the strides and no EARLY.
+  std::size_t strides = 0;
+  while (strides < 3) {
+    auto j = quiet.object(5s);
+    ASSERT_TRUE(j);
+    EXPECT_NE((*j)["class"], "EARLY");
+    strides += (*j)["class"] == "STRIDE" ? 1 : 0;
+  }
+  g.child().signal(SIGTERM);
+  EXPECT_EQ(g.child().wait(), 0) << g.log();
+}
+
 TEST(Gaitd, AnswersEveryRequestAndRefusesBadOnes) {
   TempDir dir;
   GaitdChild g(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));

@@ -119,16 +119,23 @@ TEST(ClientRequest, WatchWithAndWithoutJson) {
   const Request bare = one("?WATCH;");
   ASSERT_TRUE(std::holds_alternative<WatchReq>(bare));
   const auto& b = std::get<WatchReq>(bare);
-  EXPECT_FALSE(b.enable || b.strides || b.attitude || b.rate_hz || b.device);
+  EXPECT_FALSE(b.enable || b.strides || b.early || b.attitude || b.rate_hz || b.device);
 
-  const Request full =
-      one(R"(?WATCH={"enable":true,"strides":false,"attitude":true,"rate":2.5,"device":"r"};)");
+  const Request full = one(
+      R"(?WATCH={"enable":true,"strides":false,"early":false,"attitude":true,"rate":2.5,"device":"r"};)");
   ASSERT_TRUE(std::holds_alternative<WatchReq>(full));
   const auto& w = std::get<WatchReq>(full);
   EXPECT_EQ(w.enable, true);
   EXPECT_EQ(w.strides, false);
+  EXPECT_EQ(w.early, false);
   EXPECT_EQ(w.attitude, true);
   EXPECT_EQ(w.rate_hz, 2.5);
+  EXPECT_EQ(
+      request_text(full),
+      R"(?WATCH={"enable":true,"strides":false,"early":false,"attitude":true,"rate":2.5,"device":"r"};)");
+  const auto bad_early = parse_request_line(R"(?WATCH={"early":1};)");
+  ASSERT_EQ(bad_early.size(), 1u);
+  EXPECT_TRUE(std::holds_alternative<RequestError>(bad_early[0]));
   EXPECT_EQ(w.device, "r");
 
   const auto integer_rate = std::get<WatchReq>(one(R"(?WATCH={"rate":50};)"));
@@ -326,9 +333,15 @@ TEST(ClientWatch, ApplyWatch) {
   WatchState s = apply_watch(initial, enable);
   EXPECT_TRUE(s.enable);
   EXPECT_TRUE(s.strides);
+  EXPECT_TRUE(s.early);  // on unless the client turns it off (1.3)
   EXPECT_FALSE(s.attitude);
   EXPECT_EQ(s.rate_hz, 10.0);
   EXPECT_FALSE(s.device);
+  WatchReq no_early;
+  no_early.early = false;
+  EXPECT_FALSE(apply_watch(s, no_early).early);
+  EXPECT_TRUE(apply_watch(apply_watch(s, no_early), enable).strides);
+  EXPECT_FALSE(apply_watch(apply_watch(s, no_early), enable).early);  // enabling keeps it
 
   WatchReq att_only;
   att_only.enable = true;
@@ -368,12 +381,13 @@ TEST(ClientWatch, ApplyWatch) {
 
 TEST(ClientEncode, VersionWatchErrorDroppedShutdown) {
   EXPECT_EQ(line(version("0.4.0")),
-            R"({"class":"VERSION","release":"0.4.0","proto_major":1,"proto_minor":2})"
+            R"({"class":"VERSION","release":"0.4.0","proto_major":1,"proto_minor":3})"
             "\n");
   WatchState w;
-  EXPECT_EQ(line(watch(w)),
-            R"({"class":"WATCH","enable":false,"strides":true,"attitude":false,"rate":10.0})"
-            "\n");
+  EXPECT_EQ(
+      line(watch(w)),
+      R"({"class":"WATCH","enable":false,"strides":true,"early":true,"attitude":false,"rate":10.0})"
+      "\n");
   w.device = "left_foot";
   EXPECT_EQ(reparse(watch(w))["device"], "left_foot");
   EXPECT_EQ(line(error("unknown command ?FOO")),
@@ -451,6 +465,66 @@ TEST(ClientEncode, StrideFieldsUnitsAndOrder) {
   const nlohmann::json bad = reparse(stride(r));
   EXPECT_EQ(bad["valid"], false);
   EXPECT_EQ(bad["reason"], "too_short,counter_gap");
+}
+
+TEST(ClientEncode, Early) {
+  EarlyRecord r;
+  r.device = "left_foot";
+  r.index = 1234;
+  r.session = 5;
+  r.time_unix_s = 1797180614.1234;  // 2026-12-13T16:50:14.123Z
+  r.early.index = 7;
+  r.early.t_s = 10.9123456;
+  r.early.t_start_s = 9.5;
+  r.early.t_heel_off_s = 10.0;
+  r.early.t_end_s = 10.85;
+  r.early.duration_s = 1.35;
+  r.early.stance_s = 0.5;
+  r.early.swing_s = 0.85;
+  r.early.length_m = 1.10000049;
+  r.early.displacement_r = {1.1, -0.0000001, 0.01};
+  r.early.heading_change_rad = 10.0 * est::kDegToRad;
+  r.early.speed_mps = 0.81481;
+  r.early.slerp_correction_rad = 0.5 * est::kDegToRad;
+  const Json j = early(r);
+  std::vector<std::string> keys;
+  for (const auto& item : j.items())
+    keys.push_back(item.key());
+  const std::vector<std::string> expected = {"class",
+                                             "device",
+                                             "index",
+                                             "session",
+                                             "time",
+                                             "t_s",
+                                             "t_start_s",
+                                             "t_heel_off_s",
+                                             "t_end_s",
+                                             "duration_s",
+                                             "stance_s",
+                                             "swing_s",
+                                             "length_m",
+                                             "displacement_m",
+                                             "heading_change_deg",
+                                             "speed_mps",
+                                             "slerp_correction_deg",
+                                             "valid"};
+  EXPECT_EQ(keys, expected);
+  const nlohmann::json p = reparse(j);
+  EXPECT_EQ(p["class"], "EARLY");
+  EXPECT_EQ(p["index"], 1234);  // the index its STRIDE will have, not the estimator's
+  EXPECT_EQ(p["time"], "2026-12-13T16:50:14.123Z");
+  EXPECT_EQ(p["t_s"], 10.912346);  // 1 us
+  EXPECT_EQ(p["length_m"], 1.1);   // 1 um
+  EXPECT_EQ(p["displacement_m"][1], 0.0);
+  EXPECT_FALSE(std::signbit(p["displacement_m"][1].get<double>()));
+  EXPECT_EQ(p["heading_change_deg"], 10.0);
+  EXPECT_EQ(p["slerp_correction_deg"], 0.5);
+  EXPECT_EQ(p["valid"], true);
+  EXPECT_FALSE(p.contains("reason"));
+  EXPECT_FALSE(p.contains("max_clearance_m"));  // an early estimate has none
+  r.early.reasons = est::kTooShort;
+  EXPECT_EQ(reparse(early(r))["valid"], false);
+  EXPECT_EQ(reparse(early(r))["reason"], "too_short");
 }
 
 TEST(ClientEncode, Att) {

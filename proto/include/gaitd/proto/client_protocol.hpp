@@ -27,7 +27,7 @@ using Json = nlohmann::ordered_json;
 inline constexpr int kProtoMajor = 1;
 // 1.1: DROPPED "att"; idle clients closed. 1.2: DEVICE and STATUS "cal_source", "cal_warning"
 // (and DEVICE "cal_points", the calibration file's ranges; STATUS "calibration").
-inline constexpr int kProtoMinor = 2;
+inline constexpr int kProtoMinor = 3;
 inline constexpr std::size_t kMaxRequestBytes = 4096;  // one request line, without "\n"
 inline constexpr std::uint64_t kDefaultStridesLimit = 100;
 inline constexpr std::uint64_t kMaxStridesLimit = 1000;
@@ -44,7 +44,7 @@ struct DeviceReq {
 };
 // Each key present only when the client sent it. device "" = back to all devices.
 struct WatchReq {
-  std::optional<bool> enable, strides, attitude;
+  std::optional<bool> enable, strides, early, attitude;
   std::optional<double> rate_hz;  // > 0, finite
   std::optional<std::string> device;
 };
@@ -80,6 +80,7 @@ std::string_view command_name(const Request& request);
 struct WatchState {
   bool enable = false;
   bool strides = true;
+  bool early = true;  // EARLY objects (1.3)
   bool attitude = false;
   double rate_hz = kDefaultAttitudeRateHz;  // ATT rate asked for, Hz (the server caps it)
   std::optional<std::string> device;        // absent: all devices
@@ -97,6 +98,15 @@ struct StrideRecord {
   std::int64_t session = 0;  // daemon run that computed it
   double time_unix_s = 0;    // wall clock when computed, s since 1970 UTC
   est::StrideResult result;  // result.index is not sent (index above replaces it)
+};
+
+// The early estimate of a stride (1.3): sent before the stride's STRIDE, not stored.
+struct EarlyRecord {
+  std::string device;
+  std::uint64_t index = 0;   // the index its STRIDE will have
+  std::int64_t session = 0;  // daemon run that computed it
+  double time_unix_s = 0;    // wall clock when computed, s since 1970 UTC
+  est::EarlyStride early;    // early.index is not sent (index above replaces it)
 };
 
 struct AttRecord {
@@ -167,6 +177,9 @@ std::string calibration_warning(const DeviceInfo& info);
 // rounding (1 us, 1 um, 1e-4 deg, 1e-9 for quaternion components) and order shared by the
 // STRIDE object and gaitd-offline --strides.
 void add_stride_fields(Json& j, const est::StrideResult& s);
+// The EarlyStride fields, t_s .. valid[, reason], likewise: shared by the EARLY object and
+// gaitd-offline --early.
+void add_early_fields(Json& j, const est::EarlyStride& e);
 
 // x rounded to `decimals` decimal places, -0 turned into 0 (non-finite values unchanged).
 double rounded(double x, int decimals);
@@ -174,6 +187,7 @@ double rounded(double x, int decimals);
 Json version(std::string_view release);
 Json watch(const WatchState& state);
 Json stride(const StrideRecord& record);
+Json early(const EarlyRecord& record);
 Json att(const AttRecord& record);
 Json device(const DeviceInfo& info);
 Json devices(const std::vector<DeviceInfo>& infos);
