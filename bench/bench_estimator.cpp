@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "gaitd/estimator/calibration.hpp"
@@ -157,10 +158,12 @@ BENCHMARK(BM_DetectorGyroPhase);
 // The whole estimator per sample over the 600 s walk (detector, alignment, propagation,
 // SLERP, de-drift and integration amortised over its strides), calibrated samples in. One
 // iteration is the whole walk with a new estimator.
-void BM_EstimatorPerSample(benchmark::State& state, DetectorKind detector) {
+void BM_EstimatorPerSample(benchmark::State& state, DetectorKind detector, bool early = true) {
   const std::vector<ImuSample>& samples = walk().cal;
   EstimatorSettings es;
   es.detector = detector;
+  if (!early)
+    es.early_still_s = 0.0;  // without the early estimates (EARLY), for their cost
   std::uint64_t strides = 0;
   for (auto _ : state) {
     StrideEstimator est(es);
@@ -175,11 +178,14 @@ void BM_EstimatorPerSample(benchmark::State& state, DetectorKind detector) {
 }
 BENCHMARK_CAPTURE(BM_EstimatorPerSample, shoe, DetectorKind::kShoe)->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_EstimatorPerSample, gyro, DetectorKind::kGyro)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_EstimatorPerSample, shoe_no_early, DetectorKind::kShoe, false)
+    ->Unit(benchmark::kMillisecond);
 
 // Not a cost: the algorithmic delay a biofeedback user feels, from the true foot-flat onset
 // (the simulation's) to the sample whose arrival completes the stride, in sample time. It is
 // the detector's window (half of it, centred) plus end_still_s, or the foot-flat's own length
-// when that is shorter. Reported as counters (ms): delay_p50, delay_max; the benchmark's time
+// when that is shorter; likewise for the early estimate (EARLY) with early_still_s (0.06 s).
+// Reported as counters (ms): delay_p50, delay_max, early_p50, early_max; the benchmark's time
 // is that of one pass over the walk. Argument: end_still_s in ms (300 = the default).
 void BM_StrideAnnouncementDelay(benchmark::State& state) {
   const Walk& w = walk();
@@ -188,28 +194,36 @@ void BM_StrideAnnouncementDelay(benchmark::State& state) {
   const std::vector<double> onsets = sim::Trajectory(ts).foot_flat_onsets();
   EstimatorSettings es;
   es.end_still_s = static_cast<double>(state.range(0)) / 1000.0;
-  std::vector<double> delays;
+  // The true onset nearest the detected one.
+  auto onset_near = [&](double t) {
+    return *std::min_element(onsets.begin(), onsets.end(),
+                             [&](double a, double b) { return std::abs(a - t) < std::abs(b - t); });
+  };
+  std::vector<double> delays, early;
   for (auto _ : state) {
     delays.clear();
+    early.clear();
     StrideEstimator est(es);
     for (const ImuSample& s : w.cal) {
       const auto out = est.feed(s);
-      for (const StrideResult& r : out.strides) {
-        // The true onset nearest the detected one.
-        const auto it = std::min_element(onsets.begin(), onsets.end(), [&](double a, double b) {
-          return std::abs(a - r.t_end_s) < std::abs(b - r.t_end_s);
-        });
-        delays.push_back(s.t_s - *it);
-      }
+      for (const StrideResult& r : out.strides)
+        delays.push_back(s.t_s - onset_near(r.t_end_s));
+      for (const EarlyStride& e : out.early)
+        early.push_back(s.t_s - onset_near(e.t_end_s));
     }
     benchmark::DoNotOptimize(delays.data());
   }
-  std::sort(delays.begin(), delays.end());
+  auto report = [&](std::vector<double>& d, const std::string& name) {
+    std::sort(d.begin(), d.end());
+    if (d.empty())
+      return;
+    state.counters[name + "_p50_ms"] = 1000.0 * d[d.size() / 2];
+    state.counters[name + "_max_ms"] = 1000.0 * d.back();
+  };
   state.counters["strides"] = static_cast<double>(delays.size());
-  if (!delays.empty()) {
-    state.counters["delay_p50_ms"] = 1000.0 * delays[delays.size() / 2];
-    state.counters["delay_max_ms"] = 1000.0 * delays.back();
-  }
+  state.counters["early"] = static_cast<double>(early.size());
+  report(delays, "delay");
+  report(early, "early");
 }
 BENCHMARK(BM_StrideAnnouncementDelay)
     ->Arg(300)

@@ -132,6 +132,7 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
       early_n_ = 0;  // the stride itself comes as soon
   }
   seg_.reserve(max_seg_n_ + end_n_ + 1);
+  xr_.reserve(seg_.capacity());
   pv_.reserve(seg_.capacity());
   rr_.reserve(seg_.capacity());
   bounds_.reserve(static_cast<std::size_t>(s_.cycles_per_update));
@@ -391,10 +392,9 @@ void StrideEstimator::start_motion() {
   if (!recent_[first].emitted)
     emit_stance_point(k0);  // k = 0 belongs to the foot-flat
   k0.q = q0;
-  k0.x_r = rotate_to_ref(q0, gain_int_ * k0.s.f_b);
   seg_.push_back(k0);
-  early_e_.fill(Eigen::Vector3d::Zero());
-  early_t_before_ = k0.s.t_s;
+  xr_.clear();
+  xr_.push_back(rotate_to_ref(q0, gain_int_ * k0.s.f_b));
   early_done_ = false;
   for (std::size_t i = first + 1; i < recent_.size(); ++i)
     append_propagated(recent_[i].b);
@@ -494,23 +494,7 @@ void StrideEstimator::append_propagated(const Buffered& b) {
     q = renormalized(q);
   seg_.push_back(b);
   seg_.back().q = q;
-  Buffered& nb = seg_.back();
-  nb.x_r = rotate_to_ref(q, gain_int_ * b.s.f_b);
-  if (early_n_ != 0 && !early_done_) {
-    // early_still_s: with sample k = nb here, the trapezoid's weight of sample k - 1 is
-    // known, c_{k-1} = (t_k - t_{k-2}) / 2 (t_{-1} = t_0), and it enters the sums E_n.
-    const Buffered& p = seg_[seg_.size() - 2];
-    const double tau = p.s.t_s - seg_.front().s.t_s;
-    Eigen::Vector3d cx = (0.5 * (nb.s.t_s - early_t_before_)) * p.x_r;
-    early_t_before_ = p.s.t_s;
-    early_e_[0] += cx;
-    cx *= tau;
-    early_e_[1] += cx;
-    cx *= tau;
-    early_e_[2] += cx;
-    cx *= tau;
-    early_e_[3] += cx;
-  }
+  xr_.push_back(rotate_to_ref(q, gain_int_ * b.s.f_b));
   live_.att.q = q;  // its Euler angles when read
   live_euler_stale_ = true;
   live_from_att_ = false;
@@ -567,7 +551,7 @@ void StrideEstimator::on_sample_in_motion(const Buffered& b, bool still) {
 
 // The early estimate, early_n_ samples into the new foot-flat (`onset` its first sample), at
 // k = M, the newest sample: the stride end_interval would give if the interval ended here,
-// without a pass over the interval.
+// from four sums over the interval's x_k (no rotation per sample, and the interval goes on).
 //  - End reference, error quaternion (7) and its weight: as in end_interval, over the
 //    settled samples of the foot-flat so far. r = φ u is q^e's rotation vector.
 //  - SLERP (8, 9) turns x_k by ρ_k φ about u: R(ρφ) x = x + sin(ρφ) u×x + (1 - cos ρφ)
@@ -586,20 +570,27 @@ void StrideEstimator::make_early(std::size_t onset) {
   const Buffered& b0 = seg_.front();
   const Buffered& bm = seg_[m];
   const double span = bm.s.t_s - b0.s.t_s;
-  std::array<Eigen::Vector3d, 4> e = early_e_;
+  // E_n = Σ_k c_k τ_k^n x_k, with the trapezoid's weights c_k = (t_{k+1} - t_{k-1}) / 2
+  // (t_{-1} = t_0, t_{M+1} = t_M).
+  Eigen::Vector3d e0 = Eigen::Vector3d::Zero(), e1 = e0, e2 = e0, e3 = e0;
   {
-    Eigen::Vector3d cx = (0.5 * (bm.s.t_s - early_t_before_)) * bm.x_r;  // c_M x_M
-    e[0] += cx;
-    cx *= span;
-    e[1] += cx;
-    cx *= span;
-    e[2] += cx;
-    cx *= span;
-    e[3] += cx;
+    double t_prev = b0.s.t_s, t_cur = t_prev;
+    for (std::size_t k = 0; k <= m; ++k) {
+      const double t_next = k < m ? seg_[k + 1].s.t_s : t_cur;
+      const double c = 0.5 * (t_next - t_prev), tau = t_cur - b0.s.t_s;
+      const double c1 = c * tau, c2 = c1 * tau, c3 = c2 * tau;
+      const Eigen::Vector3d& x = xr_[k];
+      e0 += c * x;
+      e1 += c1 * x;
+      e2 += c2 * x;
+      e3 += c3 * x;
+      t_prev = t_cur;
+      t_cur = t_next;
+    }
   }
   Eigen::Vector3d f_r = Eigen::Vector3d::Zero();  // direction only: the gain does not matter
   for (std::size_t k = onset + settle_n_; k <= m; ++k)
-    f_r += seg_[k].x_r;
+    f_r += xr_[k];
   const Quaternion q_m = normalized(bm.q);
   const Quaternion q_ref = s_.end_reference == EndReference::kStartAttitude
                                ? b0.q
@@ -619,9 +610,9 @@ void StrideEstimator::make_early(std::size_t onset) {
         span;
   }
   const Eigen::Vector3d g_r(0.0, 0.0, s_.gravity_mps2);
-  const Eigen::Vector3d sum_a = e[0] + b.cross(e[1]) + 0.5 * b.cross(b.cross(e[2])) - span * g_r;
+  const Eigen::Vector3d sum_a = e0 + b.cross(e1) + 0.5 * b.cross(b.cross(e2)) - span * g_r;
   const Eigen::Vector3d sum_tau_a =
-      e[1] + b.cross(e[2]) + 0.5 * b.cross(b.cross(e[3])) - (0.5 * span * span) * g_r;
+      e1 + b.cross(e2) + 0.5 * b.cross(b.cross(e3)) - (0.5 * span * span) * g_r;
   const Eigen::Vector3d p_m = 0.5 * span * sum_a - sum_tau_a;
 
   EarlyStride r;
@@ -720,7 +711,7 @@ void StrideEstimator::end_interval(std::size_t onset) {
       continue;
     // x_k is A(q_k)ᵀ f_k when the gain is 1 (the default), exactly.
     const Eigen::Vector3d fk_r =
-        gain_int_ == 1.0 ? seg_[k].x_r : rotate_to_ref(seg_[k].q, seg_[k].s.f_b);
+        gain_int_ == 1.0 ? xr_[k] : rotate_to_ref(seg_[k].q, seg_[k].s.f_b);
     f_r += fk_r;
     if (track)
       track_r += fk_r;
@@ -770,7 +761,7 @@ void StrideEstimator::end_interval(std::size_t onset) {
       // A(q^u_k)ᵀ = A(q_k)ᵀ A(q^i_k)ᵀ: x_k = A(q_k)ᵀ f_k was formed as the sample was
       // propagated, and two rotations cost less than forming q^u_k, which is formed only
       // where it is read (qu_at).
-      const Eigen::Vector3d& fk_r = bk.x_r;
+      const Eigen::Vector3d& fk_r = xr_[k];
       const Eigen::Vector3d a = (s_.slerp ? rotate_to_ref(slerp_path.at(rho), fk_r) : fk_r) - g_r;
       if (k > 0) {
         const double half_t = 0.5 * (bk.s.t_s - seg_[k - 1].s.t_s);

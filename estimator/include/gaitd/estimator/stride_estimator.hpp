@@ -18,7 +18,6 @@
 #pragma once
 
 #include <Eigen/Core>
-#include <array>
 #include <cstdint>
 #include <limits>
 #include <span>
@@ -77,7 +76,7 @@ struct EstimatorSettings {
   // biofeedback: the stride itself needs end_still_s of it (330 ms from the foot-flat's onset
   // to the announcement by default), the early estimate early_still_s (90 ms). It is the
   // stride the interval would give if it ended there (to second order in the SLERP's angle,
-  // from sums kept as the samples arrive, so it costs no pass over the interval). 0 = none;
+  // from four sums over the interval; the interval goes on to end_still_s). 0 = none;
   // otherwise at least min_still_s. Not made when it would not come before the stride (a
   // foot-flat shorter than early_still_s, or early_still_s >= end_still_s), nor with
   // cycles_per_update = 2.
@@ -230,9 +229,6 @@ class StrideEstimator {
     ImuSample s;
     std::uint64_t index = 0;
     Quaternion q;  // propagated attitude q_k (eq. 3)
-    // In an integration interval: the specific force in R along the propagated attitude,
-    // x_k = A(q_k)ᵀ (gain f_b,k), before the SLERP correction (eq. 5 takes it from here).
-    Eigen::Vector3d x_r{0, 0, 0};
   };
 
   void process(const ImuSample& sample, bool still);
@@ -379,6 +375,11 @@ class StrideEstimator {
 
   // Integration interval: k = 0 .. current, bounded by max_seg_n_.
   std::vector<Buffered> seg_;
+  // The specific force of seg_[k] in R along its propagated attitude, x_k = A(q_k)ᵀ (gain
+  // f_b,k), before the SLERP correction: formed once as the sample is propagated, read by
+  // eq. (5) in end_interval and by make_early. Kept beside seg_ (same indices), so that the
+  // foot-flat's buffers do not carry it.
+  std::vector<Eigen::Vector3d> xr_;
   std::uint32_t seg_reasons_ = 0;
   std::size_t heel_off_k_ = 0;               // index in seg_ of the detected heel-off
   std::size_t still_run_ = 0;                // consecutive still labels at the end
@@ -387,13 +388,7 @@ class StrideEstimator {
   std::vector<std::size_t> inner_ff_;        // D = 2: onsets of intermediate foot-flats
   std::vector<std::size_t> inner_heel_off_;  // D = 2: the heel-offs that follow them
 
-  // early_still_s: trapezoidal sums over the interval so far, with τ_k = t_k - t_0 and the
-  // trapezoid's weights c_k: E_n = Σ_k c_k τ_k^n x_k, n = 0..3. Sample k's weight is known
-  // once sample k + 1 has arrived (append_propagated), so the sums stop one sample short
-  // (make_early adds it).
-  std::array<Eigen::Vector3d, 4> early_e_{};
-  double early_t_before_ = 0.0;  // t_{k-1} for the newest sample k (t_0 at k = 0)
-  bool early_done_ = false;      // the early estimate of this interval was made
+  bool early_done_ = false;  // the early estimate of this interval was made (early_still_s)
   std::vector<EarlyStride> out_early_;
 
   // Work arrays for end_interval (kept to avoid allocations per stride).
