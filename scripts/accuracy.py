@@ -148,8 +148,24 @@ def snapshot_binary(path, workdir, wait_s):
         time.sleep(1.0)
 
 
-def run_gaitd(binary, csv_path, args_for_input, passthrough, strides_path, source):
+def read_jsonl(path):
+    out = []
+    with open(path) as f:
+        for n, line in enumerate(f, 1):
+            if line.strip():
+                try:
+                    out.append(json.loads(line))
+                except json.JSONDecodeError as e:
+                    raise Failure(f"{path}:{n}: not JSON: {e}")
+    return out
+
+
+def run_gaitd(binary, csv_path, args_for_input, passthrough, strides_path, source,
+              early_path=None):
+    """The strides (and, with early_path, the early estimates) and the summary line."""
     cmd = [binary, "--input", csv_path] + args_for_input + ["--strides", strides_path]
+    if early_path:
+        cmd += ["--early", early_path]
     cmd += passthrough
     r = subprocess.run(cmd, capture_output=True, text=True)
     err = r.stderr.strip()
@@ -157,15 +173,10 @@ def run_gaitd(binary, csv_path, args_for_input, passthrough, strides_path, sourc
         raise Failure(f"gaitd-offline failed on {source} (converted: {csv_path}; "
                       f"exit {r.returncode}): "
                       + (" | ".join(err.splitlines()) or "no message"))
-    strides = []
-    with open(strides_path) as f:
-        for n, line in enumerate(f, 1):
-            if line.strip():
-                try:
-                    strides.append(json.loads(line))
-                except json.JSONDecodeError as e:
-                    raise Failure(f"{strides_path}:{n}: not JSON: {e}")
+    strides = read_jsonl(strides_path)
     summary = [ln for ln in err.splitlines() if ln.strip()]
+    if early_path:
+        return strides, read_jsonl(early_path), (summary[-1] if summary else "")
     return strides, (summary[-1] if summary else "")
 
 
@@ -346,11 +357,12 @@ def evaluate_gaitmap(args, binary, workdir):
                    header="time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n"
                           f"# gaitmap imu_sample {foot}: time_s = index / 204.8 Hz; "
                           "gyro deg/s, acc m/s^2")
-        strides, summary = run_gaitd(
+        strides, early, summary = run_gaitd(
             binary, csv_path, ["--gyro-unit", "deg/s", "--accel-unit", "m/s2",
                                "--rate", str(GAITMAP_RATE_HZ)],
             args.passthrough, os.path.join(workdir, f"gaitmap_{foot}_strides.jsonl"),
-            f"{imu_path} ({foot})")
+            f"{imu_path} ({foot})", os.path.join(workdir, f"gaitmap_{foot}_early.jsonl"))
+        early_of = {e["index"]: e for e in early}
         runs.append(summary.replace(workdir + os.sep, ""))
         refs = ref[foot]
         m = match(refs, strides, args.tolerance)
@@ -359,7 +371,8 @@ def evaluate_gaitmap(args, binary, workdir):
             return int(np.clip(round(sample * MOCAP_RATE_HZ / GAITMAP_RATE_HZ), 0,
                                heading.size - 1))
 
-        err = {"all": [], "straight": [], "turning": [], "valid": []}
+        # early: the early estimate (EARLY) of each matched stride that has one.
+        err = {"all": [], "straight": [], "turning": [], "valid": [], "early": []}
         invalid = []
         for i, r in enumerate(refs):
             dh = wrap_deg(heading[mocap_row(r["end_sample"])]
@@ -376,6 +389,10 @@ def evaluate_gaitmap(args, binary, workdir):
                            reason=s.get("reason", ""))
                 err["all"].append(e)
                 err["turning" if turning else "straight"].append(e)
+                if s["index"] in early_of:
+                    early_m = early_of[s["index"]]["length_m"]
+                    row.update(early_m=early_m)
+                    err["early"].append(early_m - r["length_m"])
                 if s["valid"]:
                     err["valid"].append(e)
                 else:
@@ -398,13 +415,14 @@ def evaluate_gaitmap(args, binary, workdir):
                                                if r["foot"] == FOOT_SHORT[foot] and r["turning"]),
                       **stats(err["all"]), "straight": stats(err["straight"]),
                       "turning": stats(err["turning"]), "valid_only": stats(err["valid"]),
-                      "_err": err, "_invalid": invalid}
+                      "early": stats(err["early"]), "_err": err, "_invalid": invalid}
     both = {k: sum(feet[f][k] for f in FEET)
             for k in ("reference", "estimated", "matched", "unmatched", "extra_walking",
                       "extra_outside", "invalid_matched", "turning_reference")}
     cat = {g: sum((feet[f]["_err"][g] for f in FEET), []) for g in feet[FEET[0]]["_err"]}
     both.update(stats(cat["all"]), straight=stats(cat["straight"]),
-                turning=stats(cat["turning"]), valid_only=stats(cat["valid"]))
+                turning=stats(cat["turning"]), valid_only=stats(cat["valid"]),
+                early=stats(cat["early"]))
     invalid = sum((feet[f]["_invalid"] for f in FEET), [])
     for f in FEET:
         del feet[f]["_err"], feet[f]["_invalid"]
@@ -453,6 +471,7 @@ def report_gaitmap(g, det, args):
         groups = [("all", d)] + [(k, d[k]) for k in ("straight", "turning")]
         if d["valid_only"]["n"] != d["n"]:
             groups.append(("valid only", d["valid_only"]))
+        groups.append(("early estimate (EARLY)", d["early"]))
         for grp, s in groups:
             errs.append([name, grp, s["n"], fmt(s["mean_cm"], "+.1f"), fmt(s["sd_cm"]),
                          fmt(s["mae_cm"]), fmt(s["max_abs_cm"])])
@@ -611,6 +630,9 @@ def report_summary(s):
          f"{fmt(g['mae_cm'])} ({fmt(g['straight']['mae_cm'])} / {fmt(g['turning']['mae_cm'])})",
          na, na, "gaitmap benchmark 4.0–6.1; Rampp et al. 2015: 6.26"],
         ["max \\|stride error\\|, cm", fmt(g["max_abs_cm"]), na, na, ""],
+        ["early estimate (EARLY): MAE, cm (bias / SD)",
+         f"{fmt(g['early']['mae_cm'])} ({fmt(g['early']['mean_cm'], '+.1f')} / "
+         f"{fmt(g['early']['sd_cm'])})", na, na, "made 90 ms after the foot-flat's onset"],
         ["distance walked (stride sum), m", na, loop(xs, "distance_strides_m", ".2f"),
          loop(xl, "distance_strides_m", ".2f"), "~25 / ~60"],
         ["final position error, mm", na, loop(xs, "final_error_mm", ".0f"),
