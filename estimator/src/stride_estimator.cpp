@@ -551,41 +551,40 @@ void StrideEstimator::on_sample_in_motion(const Buffered& b, bool still) {
 
 // The early estimate, early_n_ samples into the new foot-flat (`onset` its first sample), at
 // k = M, the newest sample: the stride end_interval would give if the interval ended here,
-// from four sums over the interval's x_k (no rotation per sample, and the interval goes on).
+// from three sums over the interval's x_k (no rotation per sample; the interval goes on).
 //  - End reference, error quaternion (7) and its weight: as in end_interval, over the
 //    settled samples of the foot-flat so far. r = φ u is q^e's rotation vector.
 //  - SLERP (8, 9) turns x_k by ρ_k φ about u: R(ρφ) x = x + sin(ρφ) u×x + (1 - cos ρφ)
-//    u×(u×x) ≈ x + ρ r×x + ½ ρ² r×(r×x), with ρ_k = τ_k / T (T = t_M - t_0). The terms left
-//    out are of the order (ρφ)³/6: 2e-5 of |x| at φ = 3°.
-//  - Eq. (5) and the trapezoidal velocity: v'_M = Σ c_k a_k
-//      = E_0 + b×E_1 + ½ b×(b×E_2) - g_r T,                b = r / T,
-//    and Σ c_k τ_k a_k = E_1 + b×E_2 + ½ b×(b×E_3) - g_r T²/2.
-//  - Position (6) with the drift of the velocity removed: p_M = P'_M - (T/2) v'_M, and the
-//    trapezoid of the trapezoid is P'_M = Σ c_k (T - τ_k) a_k + ¼ Σ_k T_k² (a_k - a_{k-1})
-//    (T_k = t_k - t_{k-1}); the last sum, some micrometres, is left out:
-//      p_M = (T/2) Σ c_k a_k - Σ c_k τ_k a_k.
+//    u×(u×x) ≈ x + ρ r×x + ½ ρ² r×(r×x), with ρ_k = τ_k / T (τ_k = t_k - t_0,
+//    T = t_M - t_0). The terms left out are of the order (ρφ)³/6: 2e-5 of |x| at φ = 3°.
+//  - Eq. (5), a_k = R(ρ_k φ) x_k - g_r, the trapezoidal velocity v'_M = Σ c_k a_k (c_k the
+//    trapezoid's weights, (t_{k+1} - t_{k-1}) / 2 with t_{-1} = t_0, t_{M+1} = t_M), and the
+//    position (6) with the velocity's drift removed, p_M = P'_M - (T/2) v'_M. The trapezoid
+//    of the trapezoid is P'_M = Σ c_k (T - τ_k) a_k + ¼ Σ_k T_k² (a_k - a_{k-1})
+//    (T_k = t_k - t_{k-1}); the last sum, some micrometres, is left out, so that
+//      p_M = Σ w_k a_k,  w_k = c_k (T/2 - τ_k),
+//    where g_r drops out (Σ w_k = T²/2 - T²/2 = 0), and with b = r / T
+//      p_M = P_0 + b×P_1 + ½ b×(b×P_2),  P_n = Σ_k w_k τ_k^n x_k.
 void StrideEstimator::make_early(std::size_t onset) {
   early_done_ = true;
   const std::size_t m = seg_.size() - 1;
   const Buffered& b0 = seg_.front();
   const Buffered& bm = seg_[m];
   const double span = bm.s.t_s - b0.s.t_s;
-  // E_n = Σ_k c_k τ_k^n x_k, with the trapezoid's weights c_k = (t_{k+1} - t_{k-1}) / 2
-  // (t_{-1} = t_0, t_{M+1} = t_M).
-  Eigen::Vector3d e0 = Eigen::Vector3d::Zero(), e1 = e0, e2 = e0, e3 = e0;
+  // P_n = Σ_k w_k τ_k^n x_k, w_k = c_k (T/2 - τ_k).
+  Eigen::Vector3d p0 = Eigen::Vector3d::Zero(), p1 = p0, p2 = p0;
   {
-    double t_prev = b0.s.t_s, t_cur = t_prev;
+    const double t0 = b0.s.t_s, half_span = 0.5 * span;
+    double t_prev = t0;
     for (std::size_t k = 0; k <= m; ++k) {
-      const double t_next = k < m ? seg_[k + 1].s.t_s : t_cur;
-      const double c = 0.5 * (t_next - t_prev), tau = t_cur - b0.s.t_s;
-      const double c1 = c * tau, c2 = c1 * tau, c3 = c2 * tau;
+      const double t_cur = seg_[k].s.t_s, t_next = seg_[std::min(k + 1, m)].s.t_s;
+      const double tau = t_cur - t0;
+      const double w0 = 0.5 * (t_next - t_prev) * (half_span - tau), w1 = w0 * tau, w2 = w1 * tau;
       const Eigen::Vector3d& x = xr_[k];
-      e0 += c * x;
-      e1 += c1 * x;
-      e2 += c2 * x;
-      e3 += c3 * x;
+      p0 += w0 * x;
+      p1 += w1 * x;
+      p2 += w2 * x;
       t_prev = t_cur;
-      t_cur = t_next;
     }
   }
   Eigen::Vector3d f_r = Eigen::Vector3d::Zero();  // direction only: the gain does not matter
@@ -609,11 +608,7 @@ void StrideEstimator::make_early(std::size_t onset) {
     b = (sn > 0.0 ? Eigen::Vector3d(qe.e * (2.0 * half_angle / sn)) : Eigen::Vector3d(2.0 * qe.e)) /
         span;
   }
-  const Eigen::Vector3d g_r(0.0, 0.0, s_.gravity_mps2);
-  const Eigen::Vector3d sum_a = e0 + b.cross(e1) + 0.5 * b.cross(b.cross(e2)) - span * g_r;
-  const Eigen::Vector3d sum_tau_a =
-      e1 + b.cross(e2) + 0.5 * b.cross(b.cross(e3)) - (0.5 * span * span) * g_r;
-  const Eigen::Vector3d p_m = 0.5 * span * sum_a - sum_tau_a;
+  const Eigen::Vector3d p_m = p0 + b.cross(p1) + 0.5 * b.cross(b.cross(p2));
 
   EarlyStride r;
   r.index = stride_index_;
