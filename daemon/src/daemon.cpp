@@ -210,6 +210,7 @@ void Daemon::build_sensors() {
       sensor->cal_source = "identity";
     Sensor& s = *sensor;
     sensors_.push_back(std::move(sensor));
+    s.estimator.set_early(early_watchers_ > 0);
     const std::size_t si = s.index;
 
     std::string key;
@@ -598,7 +599,7 @@ void Daemon::on_sample(Sensor& s, const est::RawSample& raw) {
 // follows; like ATT it is telemetry, the first to go when a client's queue fills.
 void Daemon::on_early(Sensor& s, const est::EarlyStride& e) {
   if (early_watchers_ == 0)
-    return;
+    return;  // made before the last watcher left
   client::EarlyRecord rec;
   rec.device = s.cfg.name;
   rec.index = s.next_index;
@@ -1040,6 +1041,9 @@ void Daemon::update_watchers() {
     attitude_watchers_ += c.watch.enable && c.watch.attitude ? 1 : 0;
     early_watchers_ += c.watch.enable && c.watch.early ? 1 : 0;
   }
+  // Early estimates only while someone watches them (the strides are the same without).
+  for (auto& sp : sensors_)
+    sp->estimator.set_early(early_watchers_ > 0);
 }
 
 void Daemon::handle(ClientServer::ClientId id, const client::Request& r) {

@@ -43,7 +43,9 @@ OfflinePipeline::OfflinePipeline(est::EstimatorSettings settings, est::Calibrati
                                  PipelineOutputs out)
     : calibrator_(std::move(table)),
       estimator_(with_trajectory(std::move(settings), out)),
-      out_(out) {}
+      out_(out) {
+  estimator_.set_early(out.early != nullptr);  // the strides are the same without them
+}
 
 void OfflinePipeline::feed(const est::RawSample& raw) {
   deliver(estimator_.feed(calibrator_.apply(raw)));

@@ -131,6 +131,7 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
     if (early_n_ >= end_n_)
       early_n_ = 0;  // the stride itself comes as soon
   }
+  early_n_setting_ = early_n_;
   seg_.reserve(max_seg_n_ + end_n_ + 1);
   xr_.reserve(seg_.capacity());
   pv_.reserve(seg_.capacity());

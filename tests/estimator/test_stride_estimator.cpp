@@ -697,6 +697,53 @@ TEST(EarlyStride, NoneWhenOffOrNotBeforeTheStride) {
   EXPECT_TRUE(run.early.empty());
 }
 
+// set_early switches them off and on at any time, and the strides stay the same.
+TEST(EarlyStride, SwitchedOffAndOnTheStridesStayTheSame) {
+  const sim::TrajectorySettings ts;
+  const sim::Trajectory traj(ts);
+  const sim::SensorModel model(sim::SensorModelSettings::quality(ImuQuality::kFair));
+  const sim::Recording rec = sim::simulate(traj, model, 25.0, 4);
+  const CalibrationTable table(kModel.table({25.0}));
+  StrideEstimator always{EstimatorSettings{}}, switched{EstimatorSettings{}};
+  Calibrator cal_a(table), cal_s(table);
+  std::vector<StrideResult> sa, ss;
+  std::vector<EarlyStride> ea, es;
+  for (std::size_t i = 0; i < rec.raw.size(); ++i) {
+    // Off from the start, on from sample 2003, off again from 4000 (arbitrary samples,
+    // mid-motion too).
+    if (i == 0)
+      switched.set_early(false);
+    if (i == 2003)
+      switched.set_early(true);
+    if (i == 4000)
+      switched.set_early(false);
+    const auto a = always.feed(cal_a.apply(rec.raw[i]));
+    const auto s = switched.feed(cal_s.apply(rec.raw[i]));
+    sa.insert(sa.end(), a.strides.begin(), a.strides.end());
+    ss.insert(ss.end(), s.strides.begin(), s.strides.end());
+    ea.insert(ea.end(), a.early.begin(), a.early.end());
+    es.insert(es.end(), s.early.begin(), s.early.end());
+  }
+  EXPECT_FALSE(switched.early());
+  ASSERT_EQ(sa.size(), ss.size());
+  for (std::size_t i = 0; i < sa.size(); ++i) {
+    EXPECT_EQ(sa[i].length_m, ss[i].length_m) << i;
+    EXPECT_EQ(sa[i].displacement_r, ss[i].displacement_r) << i;
+  }
+  // The switched estimator's early estimates are those of the other made while it was on.
+  ASSERT_FALSE(es.empty());
+  EXPECT_LT(es.size(), ea.size());
+  for (const EarlyStride& e : es) {
+    const auto it = std::find_if(ea.begin(), ea.end(),
+                                 [&](const EarlyStride& o) { return o.index == e.index; });
+    ASSERT_NE(it, ea.end());
+    EXPECT_EQ(it->length_m, e.length_m);
+    // Made while on; the estimator trails its input by half the detector's window.
+    EXPECT_GT(e.t_s, (2003 - 10) / 200.0);
+    EXPECT_LT(e.t_s, 4000 / 200.0);
+  }
+}
+
 // A recording that ends early in a foot-flat (after its early estimate, before the end
 // window is full): the stride is kept, ending at the last still sample.
 TEST(EarlyStride, TheRecordingEndingInAFootFlatKeepsItsStride) {

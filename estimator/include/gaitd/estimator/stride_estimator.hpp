@@ -182,6 +182,13 @@ class StrideEstimator {
   // foot-flat: it is not a stride, and its samples are not reported in the trajectory.
   Output finish();
 
+  // Early estimates on (as early_still_s says) or off, from now on: a caller that has no
+  // use for them (no client watches EARLY, no --early file) saves their cost. The strides
+  // are the same either way. An estimate is made from the interval's samples when its time
+  // comes, so switching on in the middle of a motion is safe.
+  void set_early(bool on) { early_n_ = on ? early_n_setting_ : 0; }
+  bool early() const { return early_n_ != 0; }
+
   const EstimatorCounters& counters() const { return counters_; }
   const EstimatorSettings& settings() const { return s_; }
 
@@ -269,7 +276,8 @@ class StrideEstimator {
   EstimatorSettings s_;
   std::variant<GyroPhaseDetector, ShoeDetector> detector_;
   std::size_t end_n_ = 1;
-  std::size_t early_n_ = 0;  // foot-flat samples before the early estimate; 0 = none
+  std::size_t early_n_ = 0;          // foot-flat samples before the early estimate; 0 = none
+  std::size_t early_n_setting_ = 0;  // early_n_ as the settings give it (set_early)
   std::size_t min_still_n_ = 1, min_motion_n_ = 1, max_seg_n_ = 1, settle_n_ = 0, preroll_n_ = 0;
   EstimatorCounters counters_;
   State state_ = State::kWaitStill;
