@@ -74,6 +74,7 @@ struct Options {
   std::string json_file;
   std::uint64_t seed = 1;
   bool aligned = false;  // every unit samples at the same instants (else staggered)
+  bool no_early = false;  // the clients watch without EARLY objects (?WATCH "early":false)
   bool check = false;
   bool keep = false;
   std::size_t fault_skip = 0;  // > 0: unit 0's every Nth frame is not written (tests --check)
@@ -628,7 +629,8 @@ int run(const Options& o) {
     if (!conn)
       throw fail("client " + std::to_string(c) + ": cannot connect: " + std::strerror(errno));
     const std::int64_t end = mono_ns() + 10'000'000'000;
-    conn->send("?WATCH={\"enable\":true};\n");
+    conn->send(o.no_early ? "?WATCH={\"enable\":true,\"early\":false};\n"
+                          : "?WATCH={\"enable\":true};\n");
     bool watching = false;
     while (!watching) {
       const auto l = conn->read_line(end);
@@ -890,9 +892,9 @@ int run(const Options& o) {
   // ---- output ----
   std::printf(
       "gaitd-load: %zu units x %g Hz (native UART v1, one frame per sample, %s), %zu watching "
-      "clients, %.1f s measured after %.1f s warm-up; load average %.2f\n",
-      walks.size(), o.rate_hz, o.aligned ? "aligned" : "staggered", o.clients, interval_s,
-      o.warmup_s, load1);
+      "clients (%s), %.1f s measured after %.1f s warm-up; load average %.2f\n",
+      walks.size(), o.rate_hz, o.aligned ? "aligned" : "staggered", o.clients,
+      o.no_early ? "STRIDE only" : "EARLY and STRIDE", interval_s, o.warmup_s, load1);
   std::printf("  store     %s (%s: %s)\n", store_dir.c_str(), store_fs.type.c_str(),
               store_fs.memory ? "memory" : "disk");
   std::printf(
@@ -973,6 +975,7 @@ int run(const Options& o) {
         {"warmup_s", o.warmup_s},
         {"seed", o.seed},
         {"pacing", o.aligned ? "aligned" : "staggered"},
+        {"early", !o.no_early},
         {"load_average_1min", load1},
         {"store",
          {{"dir", store_dir.string()}, {"fs", store_fs.type}, {"memory", store_fs.memory}}},
@@ -1087,6 +1090,8 @@ int main(int argc, char** argv) {
   app.add_option("--fault-skip", o.fault_skip,
                  "For testing --check: unit 0's every Nth frame is not written (but counted as "
                  "sent)");
+  app.add_flag("--no-early", o.no_early,
+               "The clients watch without EARLY objects (gaitd then makes no early estimates)");
   app.add_flag("--keep", o.keep, "Keep the temporary folder (configuration, log, store)");
   app.add_flag("--io-floor", o.io_floor,
                "Write every frame also to a bare reader beside gaitd, on terminals of its own "
