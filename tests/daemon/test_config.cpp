@@ -92,6 +92,7 @@ void expect_default_estimator(const est::EstimatorSettings& a, double tol = 0.0)
   EXPECT_EQ(a.min_still_s, d.min_still_s);
   EXPECT_EQ(a.settle_s, d.settle_s);
   EXPECT_EQ(a.end_still_s, d.end_still_s);
+  EXPECT_EQ(a.early_still_s, d.early_still_s);
   EXPECT_EQ(a.preroll_s, d.preroll_s);
   EXPECT_EQ(a.min_motion_s, d.min_motion_s);
   EXPECT_EQ(a.min_swing_s, d.min_swing_s);
@@ -190,7 +191,7 @@ TEST_F(ConfigTest, ExampleDefaultsUncommentedAreTheDefaults) {
     }
     uncommented += line + "\n";
   }
-  EXPECT_EQ(n, 13 + 28 + 3 + 5 + 9);  // [daemon], [estimator], its two tables, left_foot
+  EXPECT_EQ(n, 13 + 29 + 3 + 5 + 9);  // [daemon], [estimator], its two tables, left_foot
   const Config c = parse(uncommented);
   expect_default_daemon(c);
   expect_default_estimator(c.estimator, 1e-5);  // deg/s written with 6 digits
