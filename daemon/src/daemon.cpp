@@ -606,14 +606,21 @@ void Daemon::on_early(Sensor& s, const est::EarlyStride& e) {
   rec.session = session_;
   rec.time_unix_s = unix_now();
   rec.early = e;
-  const std::string text = client::line(client::early(rec));
-  server_->broadcast(text, Priority::kTelemetry, [this, &s](ClientServer::ClientId id) {
+  server_->broadcast(client::line(client::early(rec)), Priority::kTelemetry,
+                     watching(s.cfg.name, &client::WatchState::early));
+}
+
+// The filter of a broadcast to the clients whose watch is on, has `what` on, and takes
+// the device `name`.
+std::function<bool(ClientServer::ClientId)> Daemon::watching(const std::string& name,
+                                                             bool client::WatchState::*what) {
+  return [this, &name, what](ClientServer::ClientId id) {
     auto it = clients_.find(id);
     if (it == clients_.end())
       return false;
     const client::WatchState& w = it->second.watch;
-    return w.enable && w.early && (!w.device || *w.device == s.cfg.name);
-  });
+    return w.enable && w.*what && (!w.device || *w.device == name);
+  };
 }
 
 // Persist, then announce: a client never sees a stride that a crash could lose. The commit
@@ -661,13 +668,7 @@ void Daemon::announce_stride(const std::string& name, std::uint64_t index, const
   }
   if (Sensor* s = find_sensor(name))
     s->latest_stride = json;
-  server_->broadcast(text, Priority::kStream, [this, &name](ClientServer::ClientId id) {
-    auto it = clients_.find(id);
-    if (it == clients_.end())
-      return false;
-    const client::WatchState& w = it->second.watch;
-    return w.enable && w.strides && (!w.device || *w.device == name);
-  });
+  server_->broadcast(text, Priority::kStream, watching(name, &client::WatchState::strides));
 }
 
 // Per sample while someone watches attitude: the attitude itself (its Euler angles, which

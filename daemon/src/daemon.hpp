@@ -76,6 +76,8 @@ class Daemon {
   void on_sample(Sensor& s, const est::RawSample& raw);
   void on_stride(Sensor& s, const est::StrideResult& r);
   void on_early(Sensor& s, const est::EarlyStride& e);
+  std::function<bool(ClientServer::ClientId)> watching(const std::string& name,
+                                                       bool proto::client::WatchState::*what);
   void announce_stride(const std::string& name, std::uint64_t index, const std::string& text,
                        const std::string& json, const StoreError* error);
   void send_attitude(Sensor& s);

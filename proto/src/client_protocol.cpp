@@ -650,13 +650,24 @@ Json watch(const WatchState& state) {
   return j;
 }
 
-Json stride(const StrideRecord& record) {
+namespace {
+
+// "class", "device", "index", "session", "time": how STRIDE and EARLY begin.
+Json stride_head(const char* cls, const std::string& device, std::uint64_t index,
+                 std::int64_t session, double time_unix_s) {
   Json j;
-  j["class"] = "STRIDE";
-  j["device"] = record.device;
-  j["index"] = record.index;
-  j["session"] = record.session;
-  j["time"] = iso_time(record.time_unix_s);
+  j["class"] = cls;
+  j["device"] = device;
+  j["index"] = index;
+  j["session"] = session;
+  j["time"] = iso_time(time_unix_s);
+  return j;
+}
+
+}  // namespace
+
+Json stride(const StrideRecord& record) {
+  Json j = stride_head("STRIDE", record.device, record.index, record.session, record.time_unix_s);
   add_stride_fields(j, record.result);
   return j;
 }
@@ -682,12 +693,7 @@ void add_early_fields(Json& j, const est::EarlyStride& e) {
 }
 
 Json early(const EarlyRecord& record) {
-  Json j;
-  j["class"] = "EARLY";
-  j["device"] = record.device;
-  j["index"] = record.index;
-  j["session"] = record.session;
-  j["time"] = iso_time(record.time_unix_s);
+  Json j = stride_head("EARLY", record.device, record.index, record.session, record.time_unix_s);
   add_early_fields(j, record.early);
   return j;
 }
