@@ -591,17 +591,8 @@ void StrideEstimator::make_early(std::size_t onset) {
   Eigen::Vector3d f_r = Eigen::Vector3d::Zero();  // direction only: the gain does not matter
   for (std::size_t k = onset + settle_n_; k <= m; ++k)
     f_r += xr_[k];
-  const Quaternion q_m = normalized(bm.q);
-  const Quaternion q_ref = s_.end_reference == EndReference::kStartAttitude
-                               ? b0.q
-                               : tilt_with_yaw(rotate_to_body(q_m, f_r), yaw_of(q_m));
-  Quaternion qe = q_ref * conjugate(q_m);
-  if (qe.q0 < 0.0)
-    qe = -qe;
-  const double correction = rotation_angle(qe);
-  const double weight = end_weight(span);
-  if (weight < 1.0)
-    qe = normalized(slerp_from_identity(qe, weight));
+  double correction = 0.0;
+  const Quaternion qe = end_error(f_r, m, correction);
   Eigen::Vector3d b = Eigen::Vector3d::Zero();  // r / T
   if (s_.slerp && span > 0.0) {
     const double sn = qe.e.norm();
@@ -635,12 +626,32 @@ void StrideEstimator::make_early(std::size_t onset) {
   out_early_.push_back(r);
 }
 
-// The weight of the end reference against the gyro over an interval of `span` seconds (see
-// end_interval).
-double StrideEstimator::end_weight(double span) const {
-  const double sigma_d = s_.gyro_bias_sd_radps * span;
+// The error quaternion of an interval ending at k = m (end_interval, make_early), with f_r =
+// Σ A(q_k)ᵀ f_k over the settled samples of the end window (its direction is what counts).
+// End reference q_ref: the start attitude, or the tilt of f_M = A(q_m) f_r (eq. 4) with the
+// heading of q_m. Eq. (7): q^e = q_ref ⊗ q_m^-1, the short way round; `angle` is its rotation
+// angle. It is then weighted against the gyro, a Kalman gain for this one measurement:
+// w = σ_d² / (σ_d² + σ_m²), with σ_d = σ_b (t_M - t_0) the drift the gyro's remaining bias may
+// have built up over the interval and σ_m the error of the reference. σ_m = 0 (an exact end
+// condition, the paper's assumption) gives w = 1, eqs. (7–9) as written; w < 1 returns that
+// fraction of the error rotation.
+Quaternion StrideEstimator::end_error(const Eigen::Vector3d& f_r, std::size_t m,
+                                      double& angle) const {
+  const Buffered& b0 = seg_.front();
+  const Quaternion q_m = normalized(seg_[m].q);
+  const Quaternion q_ref = s_.end_reference == EndReference::kStartAttitude
+                               ? b0.q
+                               : tilt_with_yaw(rotate_to_body(seg_[m].q, f_r), yaw_of(q_m));
+  Quaternion qe = q_ref * conjugate(q_m);
+  if (qe.q0 < 0.0)
+    qe = -qe;
+  angle = rotation_angle(qe);
+  const double sigma_d = s_.gyro_bias_sd_radps * (seg_[m].s.t_s - b0.s.t_s);
   const double var_m = s_.end_tilt_sd_rad * s_.end_tilt_sd_rad;
-  return var_m > 0.0 ? sigma_d * sigma_d / (sigma_d * sigma_d + var_m) : 1.0;
+  const double weight = var_m > 0.0 ? sigma_d * sigma_d / (sigma_d * sigma_d + var_m) : 1.0;
+  if (weight < 1.0)
+    qe = normalized(slerp_from_identity(qe, weight));
+  return qe;
 }
 
 // A motion longer than max_swing_s: report an invalid stride, drop the samples, and wait
@@ -712,25 +723,9 @@ void StrideEstimator::end_interval(std::size_t onset) {
     if (track)
       track_r += fk_r;
   }
-  const Eigen::Vector3d f_end = rotate_to_body(seg_[m].q, f_r);
-
-  // End reference and error quaternion, eq. (7): q^e = q_ref ⊗ q_M^-1.
-  const Quaternion q_m = normalized(seg_[m].q);
-  heading_src_ = q_m;
-  const Quaternion q_ref =
-      s_.end_reference == EndReference::kStartAttitude ? b0.q : tilt_with_heading(f_end);
-  Quaternion qe = q_ref * conjugate(q_m);
-  if (qe.q0 < 0.0)
-    qe = -qe;  // the short way round
-  const double correction = rotation_angle(qe);
-  // The weight of the end reference against the gyro: a Kalman gain for this one
-  // measurement, w = σ_d² / (σ_d² + σ_m²), with σ_d = σ_b (t_M - t_0) the drift the gyro's
-  // remaining bias may have built up over the interval and σ_m the error of the reference.
-  // σ_m = 0 (an exact end condition, the paper's assumption) gives w = 1, eqs. (7–9) as
-  // written; w < 1 spreads that fraction of the error rotation.
-  const double weight = end_weight(span);
-  if (weight < 1.0)
-    qe = normalized(slerp_from_identity(qe, weight));
+  heading_src_ = normalized(seg_[m].q);
+  double correction = 0.0;
+  const Quaternion qe = end_error(f_r, m, correction);
   const SlerpFromIdentity slerp_path(qe);  // eq. (8), from [1, 0, 0, 0]
 
   // Eqs. (8, 9): q^u_k = q^i_k ⊗ q_k, q^i_k = SLERP from [1,0,0,0] to q^e at ρ_k. The paper's

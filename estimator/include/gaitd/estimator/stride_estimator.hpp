@@ -247,7 +247,7 @@ class StrideEstimator {
   void append_propagated(const Buffered& b);
   void end_interval(std::size_t onset);
   void make_early(std::size_t onset);
-  double end_weight(double span) const;
+  Quaternion end_error(const Eigen::Vector3d& f_r, std::size_t m, double& angle) const;
   void drop_interval();
   void begin_stance(const Buffered& b, bool use_accel, bool emitted = false);
   void add_to_stance(const Buffered& b, bool use_accel, bool emitted = false);
