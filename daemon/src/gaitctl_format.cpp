@@ -247,11 +247,10 @@ std::string stride_header(const FormatOptions& opt) {
   return fixed_row(cells, time_width(opt));
 }
 
-std::string stride_row(const Json& s, const FormatOptions& opt) {
-  const auto valid = flag(s, "valid");
-  const std::string status = !valid   ? std::string("-")
-                             : *valid ? std::string("valid")
-                                      : "invalid: " + str(s, "reason", "unknown");
+namespace {
+
+// A row of the stride table for a STRIDE or an EARLY object (which has no clearance: "-").
+std::string stride_table_row(const Json& s, const FormatOptions& opt, const std::string& status) {
   return fixed_row(
       {clock_time(s, opt), str(s, "device"), integer(s, "index"), fixed(num(s, "length_m"), 3),
        fixed(num(s, "duration_s"), 3), fixed(num(s, "speed_mps"), 3),
@@ -259,16 +258,22 @@ std::string stride_row(const Json& s, const FormatOptions& opt) {
       time_width(opt));
 }
 
-// An EARLY object in the stride table: no clearance (it has none), status "early".
+}  // namespace
+
+std::string stride_row(const Json& s, const FormatOptions& opt) {
+  const auto valid = flag(s, "valid");
+  const std::string status = !valid   ? std::string("-")
+                             : *valid ? std::string("valid")
+                                      : "invalid: " + str(s, "reason", "unknown");
+  return stride_table_row(s, opt, status);
+}
+
+// An EARLY object in the stride table: status "early".
 std::string early_row(const Json& e, const FormatOptions& opt) {
-  const std::string status = flag(e, "valid").value_or(true)
-                                 ? std::string("early")
-                                 : "early, invalid: " + str(e, "reason", "unknown");
-  return fixed_row(
-      {clock_time(e, opt), str(e, "device"), integer(e, "index"), fixed(num(e, "length_m"), 3),
-       fixed(num(e, "duration_s"), 3), fixed(num(e, "speed_mps"), 3),
-       fixed(num(e, "heading_change_deg"), 1), "-", status},
-      time_width(opt));
+  return stride_table_row(e, opt,
+                          flag(e, "valid").value_or(true)
+                              ? std::string("early")
+                              : "early, invalid: " + str(e, "reason", "unknown"));
 }
 
 std::string att_row(const Json& a, const FormatOptions& opt) {
