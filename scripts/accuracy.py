@@ -162,7 +162,7 @@ def read_jsonl(path):
 
 def run_gaitd(binary, csv_path, args_for_input, passthrough, strides_path, source,
               early_path=None):
-    """The strides (and, with early_path, the early estimates) and the summary line."""
+    """The strides, the early estimates (with early_path; else none) and the summary line."""
     cmd = [binary, "--input", csv_path] + args_for_input + ["--strides", strides_path]
     if early_path:
         cmd += ["--early", early_path]
@@ -173,11 +173,9 @@ def run_gaitd(binary, csv_path, args_for_input, passthrough, strides_path, sourc
         raise Failure(f"gaitd-offline failed on {source} (converted: {csv_path}; "
                       f"exit {r.returncode}): "
                       + (" | ".join(err.splitlines()) or "no message"))
-    strides = read_jsonl(strides_path)
     summary = [ln for ln in err.splitlines() if ln.strip()]
-    if early_path:
-        return strides, read_jsonl(early_path), (summary[-1] if summary else "")
-    return strides, (summary[-1] if summary else "")
+    return (read_jsonl(strides_path), read_jsonl(early_path) if early_path else [],
+            summary[-1] if summary else "")
 
 
 # ----------------------------------------------------------------------------- reading
@@ -523,7 +521,7 @@ def evaluate_xio(args, binary, workdir, key, name):
     traj_path = os.path.join(workdir, f"{key}_trajectory.csv")
     t = convert_xio(src, csv_path)
     dt = np.diff(t)
-    strides, summary = run_gaitd(
+    strides, _, summary = run_gaitd(
         binary, csv_path, ["--gyro-unit", "deg/s", "--accel-unit", "g",
                            "--trajectory", traj_path],
         args.passthrough, os.path.join(workdir, f"{key}_strides.jsonl"), src)
