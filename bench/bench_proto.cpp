@@ -231,7 +231,7 @@ const est::StrideResult& a_stride() {
 }
 
 // One STRIDE line encoded as the daemon announces it (Daemon::on_stride): the record,
-// client::stride() (nlohmann::ordered_json) and client::line() (dump + "\n").
+// client::stride_line() (JsonWriter).
 void BM_EncodeStrideLine(benchmark::State& state) {
   proto::client::StrideRecord rec;
   rec.device = "left_foot";
@@ -241,8 +241,7 @@ void BM_EncodeStrideLine(benchmark::State& state) {
   rec.result = a_stride();
   std::size_t bytes = 0;
   for (auto _ : state) {
-    const proto::client::Json j = proto::client::stride(rec);
-    std::string text = proto::client::line(j);
+    std::string text = proto::client::stride_line(rec);
     bytes = text.size();
     benchmark::DoNotOptimize(text.data());
     benchmark::ClobberMemory();

@@ -606,7 +606,7 @@ void Daemon::on_early(Sensor& s, const est::EarlyStride& e) {
   rec.session = session_;
   rec.time_unix_s = unix_now();
   rec.early = e;
-  server_->broadcast(client::line(client::early(rec)), Priority::kTelemetry,
+  server_->broadcast(client::early_line(rec), Priority::kTelemetry,
                      watching(s.cfg.name, &client::WatchState::early));
 }
 
@@ -632,8 +632,7 @@ void Daemon::on_stride(Sensor& s, const est::StrideResult& r) {
   rec.session = session_;
   rec.time_unix_s = unix_now();
   rec.result = r;
-  const client::Json j = client::stride(rec);
-  std::string text = client::line(j);
+  std::string text = client::stride_line(rec);
   StoredStride st;
   st.device = rec.device;
   st.index = rec.index;
@@ -688,7 +687,7 @@ void Daemon::send_attitude(Sensor& s) {
         t_s >= it->second)
       continue;
     if (!text)
-      text = client::line(client::att(att_record(s)));
+      text = client::att_line(att_record(s));
     c.last_att_t[s.index] = t_s;
     server_->send(id, *text, Priority::kTelemetry);
   }

@@ -1,23 +1,28 @@
 #include "stride_json.hpp"
 
 #include "gaitd/proto/client_protocol.hpp"
+#include "gaitd/proto/json_writer.hpp"
 
 namespace gaitd::offline {
 
 std::string stride_json(const est::StrideResult& s) {
-  namespace client = proto::client;
-  client::Json j;
-  j["index"] = s.index;
-  client::add_stride_fields(j, s);  // the same fields as the daemon's STRIDE object
-  return j.dump(-1, ' ', false, client::Json::error_handler_t::replace);
+  std::string out;
+  out.reserve(512);
+  proto::JsonWriter w(out);
+  w.begin_object().key("index").integer(s.index);
+  proto::client::write_stride_fields(w, s);  // the same fields as the daemon's STRIDE object
+  w.end_object();
+  return out;
 }
 
 std::string early_json(const est::EarlyStride& e) {
-  namespace client = proto::client;
-  client::Json j;
-  j["index"] = e.index;
-  client::add_early_fields(j, e);
-  return j.dump(-1, ' ', false, client::Json::error_handler_t::replace);
+  std::string out;
+  out.reserve(384);
+  proto::JsonWriter w(out);
+  w.begin_object().key("index").integer(e.index);
+  proto::client::write_early_fields(w, e);
+  w.end_object();
+  return out;
 }
 
 }  // namespace gaitd::offline

@@ -1,6 +1,6 @@
 // One stride as one line of JSON: the output format of gaitd-offline --strides
 // (documented in docs/offline-csv.md, "Output"). The fields after "index" are those of the
-// daemon's STRIDE object (proto::client::add_stride_fields, proto/client-protocol.md).
+// daemon's STRIDE object (proto::client::write_stride_fields, proto/client-protocol.md).
 #pragma once
 
 #include <string>
@@ -14,7 +14,7 @@ namespace gaitd::offline {
 std::string stride_json(const est::StrideResult& s);
 
 // The early estimate of a stride likewise (gaitd-offline --early): "index", then the fields
-// of the daemon's EARLY object (proto::client::add_early_fields).
+// of the daemon's EARLY object (proto::client::write_early_fields).
 std::string early_json(const est::EarlyStride& e);
 
 }  // namespace gaitd::offline

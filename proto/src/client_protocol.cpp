@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "gaitd/estimator/quaternion.hpp"
+#include "gaitd/proto/json_writer.hpp"
 
 namespace gaitd::proto::client {
 namespace {
@@ -30,16 +31,6 @@ constexpr int kUptimeDecimals = 3;  // 1 ms
 constexpr std::size_t kMaxNameInMessage = 32;
 
 // ---- small encoder helpers ----
-
-Json vec(const Eigen::Vector3d& v, int decimals, double factor = 1.0) {
-  return Json::array({rounded(factor * v.x(), decimals), rounded(factor * v.y(), decimals),
-                      rounded(factor * v.z(), decimals)});
-}
-
-Json quat(const est::Quaternion& q) {
-  return Json::array({rounded(q.q0, kUnitDecimals), rounded(q.e.x(), kUnitDecimals),
-                      rounded(q.e.y(), kUnitDecimals), rounded(q.e.z(), kUnitDecimals)});
-}
 
 // A number field, left out when it has no (finite) value.
 void put_number(Json& j, const char* key, double x, int decimals) {
@@ -584,35 +575,57 @@ std::string_view to_string(DeviceState state) {
 double rounded(double x, int decimals) {
   if (!std::isfinite(x))
     return x;
-  const double scale = std::pow(10.0, decimals);
+  const double scale = pow10_exact(decimals);
   const double r = std::round(x * scale) / scale;
   return r + 0.0;  // -0 -> +0
 }
 
-void add_stride_fields(Json& j, const est::StrideResult& s) {
+namespace {
+
+void write_vec(JsonWriter& w, const Eigen::Vector3d& v, int decimals, double factor = 1.0) {
+  w.begin_array()
+      .number(factor * v.x(), decimals)
+      .number(factor * v.y(), decimals)
+      .number(factor * v.z(), decimals)
+      .end_array();
+}
+
+void write_quat(JsonWriter& w, const est::Quaternion& q) {
+  w.begin_array()
+      .number(q.q0, kUnitDecimals)
+      .number(q.e.x(), kUnitDecimals)
+      .number(q.e.y(), kUnitDecimals)
+      .number(q.e.z(), kUnitDecimals)
+      .end_array();
+}
+
+}  // namespace
+
+void write_stride_fields(JsonWriter& w, const est::StrideResult& s) {
   const est::Quaternion& q = s.attitude_end.q;
-  const auto t = [](double x) { return rounded(x, kTimeDecimals); };
-  const auto m = [](double x) { return rounded(x, kLengthDecimals); };
-  const auto deg = [](double rad) { return rounded(rad * kRadToDeg, kAngleDecimals); };
-  j["t_start_s"] = t(s.t_start_s);
-  j["t_heel_off_s"] = t(s.t_heel_off_s);
-  j["t_end_s"] = t(s.t_end_s);
-  j["duration_s"] = t(s.duration_s);
-  j["stance_s"] = t(s.stance_s);
-  j["swing_s"] = t(s.swing_s);
-  j["length_m"] = m(s.length_m);
-  j["displacement_m"] = vec(s.displacement_r, kLengthDecimals);
-  j["heading_change_deg"] = deg(s.heading_change_rad);
-  j["max_clearance_m"] = m(s.max_clearance_m);
-  j["speed_mps"] = rounded(s.speed_mps, kLengthDecimals);
-  j["q_end"] = quat(q);
-  j["euler_end_deg"] = vec(est::to_euler(q), kAngleDecimals, kRadToDeg);
-  j["position_end_m"] = vec(s.position_end_r, kLengthDecimals);
-  j["slerp_correction_deg"] = deg(s.slerp_correction_rad);
-  j["n_samples"] = s.n_samples;
-  j["valid"] = s.valid();
+  w.key("t_start_s").number(s.t_start_s, kTimeDecimals);
+  w.key("t_heel_off_s").number(s.t_heel_off_s, kTimeDecimals);
+  w.key("t_end_s").number(s.t_end_s, kTimeDecimals);
+  w.key("duration_s").number(s.duration_s, kTimeDecimals);
+  w.key("stance_s").number(s.stance_s, kTimeDecimals);
+  w.key("swing_s").number(s.swing_s, kTimeDecimals);
+  w.key("length_m").number(s.length_m, kLengthDecimals);
+  w.key("displacement_m");
+  write_vec(w, s.displacement_r, kLengthDecimals);
+  w.key("heading_change_deg").number(s.heading_change_rad * kRadToDeg, kAngleDecimals);
+  w.key("max_clearance_m").number(s.max_clearance_m, kLengthDecimals);
+  w.key("speed_mps").number(s.speed_mps, kLengthDecimals);
+  w.key("q_end");
+  write_quat(w, q);
+  w.key("euler_end_deg");
+  write_vec(w, est::to_euler(q), kAngleDecimals, kRadToDeg);
+  w.key("position_end_m");
+  write_vec(w, s.position_end_r, kLengthDecimals);
+  w.key("slerp_correction_deg").number(s.slerp_correction_rad * kRadToDeg, kAngleDecimals);
+  w.key("n_samples").integer(std::uint64_t{s.n_samples});
+  w.key("valid").boolean(s.valid());
   if (!s.valid())
-    j["reason"] = est::stride_reason_string(s.reasons);
+    w.key("reason").string(est::stride_reason_string(s.reasons));
 }
 
 std::string calibration_warning(const DeviceInfo& info) {
@@ -653,66 +666,94 @@ Json watch(const WatchState& state) {
 namespace {
 
 // "class", "device", "index", "session", "time": how STRIDE and EARLY begin.
-Json stride_head(const char* cls, const std::string& device, std::uint64_t index,
-                 std::int64_t session, double time_unix_s) {
-  Json j;
-  j["class"] = cls;
-  j["device"] = device;
-  j["index"] = index;
-  j["session"] = session;
-  j["time"] = iso_time(time_unix_s);
-  return j;
+void write_stride_head(JsonWriter& w, const char* cls, const std::string& device,
+                       std::uint64_t index, std::int64_t session, double time_unix_s) {
+  w.key("class").string(cls);
+  w.key("device").string(device);
+  w.key("index").integer(index);
+  w.key("session").integer(session);
+  w.key("time").string(iso_time(time_unix_s));
 }
 
 }  // namespace
 
-Json stride(const StrideRecord& record) {
-  Json j = stride_head("STRIDE", record.device, record.index, record.session, record.time_unix_s);
-  add_stride_fields(j, record.result);
-  return j;
+std::string stride_line(const StrideRecord& record) {
+  std::string out;
+  out.reserve(640);
+  JsonWriter w(out);
+  w.begin_object();
+  write_stride_head(w, "STRIDE", record.device, record.index, record.session, record.time_unix_s);
+  write_stride_fields(w, record.result);
+  w.end_object();
+  out += '\n';
+  return out;
 }
 
-void add_early_fields(Json& j, const est::EarlyStride& e) {
-  const auto t = [](double x) { return rounded(x, kTimeDecimals); };
-  const auto m = [](double x) { return rounded(x, kLengthDecimals); };
-  j["t_s"] = t(e.t_s);
-  j["t_start_s"] = t(e.t_start_s);
-  j["t_heel_off_s"] = t(e.t_heel_off_s);
-  j["t_end_s"] = t(e.t_end_s);
-  j["duration_s"] = t(e.duration_s);
-  j["stance_s"] = t(e.stance_s);
-  j["swing_s"] = t(e.swing_s);
-  j["length_m"] = m(e.length_m);
-  j["displacement_m"] = vec(e.displacement_r, kLengthDecimals);
-  j["heading_change_deg"] = rounded(e.heading_change_rad * kRadToDeg, kAngleDecimals);
-  j["speed_mps"] = rounded(e.speed_mps, kLengthDecimals);
-  j["slerp_correction_deg"] = rounded(e.slerp_correction_rad * kRadToDeg, kAngleDecimals);
-  j["valid"] = e.valid();
+Json stride(const StrideRecord& record) {
+  return Json::parse(stride_line(record));
+}
+
+void write_early_fields(JsonWriter& w, const est::EarlyStride& e) {
+  w.key("t_s").number(e.t_s, kTimeDecimals);
+  w.key("t_start_s").number(e.t_start_s, kTimeDecimals);
+  w.key("t_heel_off_s").number(e.t_heel_off_s, kTimeDecimals);
+  w.key("t_end_s").number(e.t_end_s, kTimeDecimals);
+  w.key("duration_s").number(e.duration_s, kTimeDecimals);
+  w.key("stance_s").number(e.stance_s, kTimeDecimals);
+  w.key("swing_s").number(e.swing_s, kTimeDecimals);
+  w.key("length_m").number(e.length_m, kLengthDecimals);
+  w.key("displacement_m");
+  write_vec(w, e.displacement_r, kLengthDecimals);
+  w.key("heading_change_deg").number(e.heading_change_rad * kRadToDeg, kAngleDecimals);
+  w.key("speed_mps").number(e.speed_mps, kLengthDecimals);
+  w.key("slerp_correction_deg").number(e.slerp_correction_rad * kRadToDeg, kAngleDecimals);
+  w.key("valid").boolean(e.valid());
   if (!e.valid())
-    j["reason"] = est::stride_reason_string(e.reasons);
+    w.key("reason").string(est::stride_reason_string(e.reasons));
+}
+
+std::string early_line(const EarlyRecord& record) {
+  std::string out;
+  out.reserve(512);
+  JsonWriter w(out);
+  w.begin_object();
+  write_stride_head(w, "EARLY", record.device, record.index, record.session, record.time_unix_s);
+  write_early_fields(w, record.early);
+  w.end_object();
+  out += '\n';
+  return out;
 }
 
 Json early(const EarlyRecord& record) {
-  Json j = stride_head("EARLY", record.device, record.index, record.session, record.time_unix_s);
-  add_early_fields(j, record.early);
-  return j;
+  return Json::parse(early_line(record));
+}
+
+std::string att_line(const AttRecord& record) {
+  const est::Quaternion& q = record.att.q;
+  const Eigen::Vector3d e = est::to_euler(q);
+  std::string out;
+  out.reserve(256);
+  JsonWriter w(out);
+  w.begin_object();
+  w.key("class").string("ATT");
+  w.key("device").string(record.device);
+  w.key("time").string(iso_time(record.time_unix_s));
+  if (std::isfinite(record.t_s))
+    w.key("t_s").number(record.t_s, kTimeDecimals);
+  w.key("q");
+  write_quat(w, q);
+  w.key("roll").number(e.x() * kRadToDeg, kAngleDecimals);
+  w.key("pitch").number(e.y() * kRadToDeg, kAngleDecimals);
+  w.key("yaw").number(e.z() * kRadToDeg, kAngleDecimals);
+  w.key("aligned").boolean(record.aligned);
+  w.key("moving").boolean(record.moving);
+  w.end_object();
+  out += '\n';
+  return out;
 }
 
 Json att(const AttRecord& record) {
-  const est::Quaternion& q = record.att.q;
-  const Eigen::Vector3d e = est::to_euler(q);
-  Json j;
-  j["class"] = "ATT";
-  j["device"] = record.device;
-  j["time"] = iso_time(record.time_unix_s);
-  put_number(j, "t_s", record.t_s, kTimeDecimals);
-  j["q"] = quat(q);
-  j["roll"] = rounded(e.x() * kRadToDeg, kAngleDecimals);
-  j["pitch"] = rounded(e.y() * kRadToDeg, kAngleDecimals);
-  j["yaw"] = rounded(e.z() * kRadToDeg, kAngleDecimals);
-  j["aligned"] = record.aligned;
-  j["moving"] = record.moving;
-  return j;
+  return Json::parse(att_line(record));
 }
 
 Json device(const DeviceInfo& info) {

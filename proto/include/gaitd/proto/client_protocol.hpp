@@ -18,6 +18,7 @@
 #include <nlohmann/json.hpp>
 
 #include "gaitd/estimator/types.hpp"
+#include "gaitd/proto/json_writer.hpp"
 
 namespace gaitd::proto::client {
 
@@ -173,13 +174,19 @@ std::string calibration_warning(const DeviceInfo& info);
 
 // ---- Encoders (every object has "class" first) -------------------------------------------
 
-// The StrideResult fields, t_start_s .. valid[, reason], appended to j: the field names,
-// rounding (1 us, 1 um, 1e-4 deg, 1e-9 for quaternion components) and order shared by the
-// STRIDE object and gaitd-offline --strides.
-void add_stride_fields(Json& j, const est::StrideResult& s);
+// The StrideResult fields, t_start_s .. valid[, reason], written to w (inside an object): the
+// field names, rounding (1 us, 1 um, 1e-4 deg, 1e-9 for quaternion components) and order
+// shared by the STRIDE object and gaitd-offline --strides.
+void write_stride_fields(JsonWriter& w, const est::StrideResult& s);
 // The EarlyStride fields, t_s .. valid[, reason], likewise: shared by the EARLY object and
 // gaitd-offline --early.
-void add_early_fields(Json& j, const est::EarlyStride& e);
+void write_early_fields(JsonWriter& w, const est::EarlyStride& e);
+
+// The objects sent per stride and per sample, as their lines (with the "\n"), written
+// directly (JsonWriter); stride(), early() and att() are the same objects parsed.
+std::string stride_line(const StrideRecord& record);
+std::string early_line(const EarlyRecord& record);
+std::string att_line(const AttRecord& record);
 
 // x rounded to `decimals` decimal places, -0 turned into 0 (non-finite values unchanged).
 double rounded(double x, int decimals);
