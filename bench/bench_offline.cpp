@@ -125,9 +125,12 @@ void BM_OfflineCsvParseFile(benchmark::State& state) {
 BENCHMARK(BM_OfflineCsvParseFile)->Unit(benchmark::kMillisecond);
 
 // Processing once parsed: OfflinePipeline over the pre-parsed samples, strides written as
-// JSON lines (stride_json, flushed per stride as gaitd-offline does) to memory (to_memory) or
-// to /dev/null through an std::ofstream (to_devnull: with the write per stride).
-void BM_OfflineProcess(benchmark::State& state, bool to_devnull) {
+// JSON lines (stride_json) to memory (to_memory), or to /dev/null through an std::ofstream in
+// blocks, as gaitd-offline writes them for a file input (to_devnull), or with a write per
+// stride, as for a live input such as a pipe (to_devnull_per_line).
+enum class Sink { kMemory, kDevNull, kDevNullPerLine };
+
+void BM_OfflineProcess(benchmark::State& state, Sink sink) {
   const Recording& r = recording();
   est::EstimatorSettings es;
   es.rate_hz = r.unit.rate_hz();
@@ -135,10 +138,11 @@ void BM_OfflineProcess(benchmark::State& state, bool to_devnull) {
   for (auto _ : state) {
     std::ostringstream mem;
     std::ofstream devnull;
-    if (to_devnull)
+    if (sink != Sink::kMemory)
       devnull.open("/dev/null");
     offline::PipelineOutputs out;
-    out.strides = to_devnull ? static_cast<std::ostream*>(&devnull) : &mem;
+    out.strides = sink != Sink::kMemory ? static_cast<std::ostream*>(&devnull) : &mem;
+    out.flush_each_line = sink == Sink::kDevNullPerLine;
     offline::OfflinePipeline p(es, r.table, out);
     for (const est::RawSample& s : r.raw)
       p.feed(s);
@@ -150,8 +154,10 @@ void BM_OfflineProcess(benchmark::State& state, bool to_devnull) {
   state.counters["samples"] = static_cast<double>(r.raw.size());
   state.counters["strides"] = static_cast<double>(strides);
 }
-BENCHMARK_CAPTURE(BM_OfflineProcess, to_memory, false)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_OfflineProcess, to_devnull, true)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_OfflineProcess, to_memory, Sink::kMemory)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_OfflineProcess, to_devnull, Sink::kDevNull)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_OfflineProcess, to_devnull_per_line, Sink::kDevNullPerLine)
+    ->Unit(benchmark::kMillisecond);
 
 // gaitd-offline end to end from memory: parse and process, per sample.
 void BM_OfflineParseAndProcess(benchmark::State& state) {

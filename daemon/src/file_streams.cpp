@@ -1,5 +1,8 @@
 #include "file_streams.hpp"
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <cerrno>
 #include <cstring>
 #include <iostream>
@@ -18,12 +21,16 @@ std::string reason() {
 
 InputFile::InputFile(const std::string& path)
     : is_stdin_(path == "-"), name_(is_stdin_ ? "<stdin>" : path), stdin_(std::cin) {
-  if (is_stdin_)
+  struct stat st {};
+  if (is_stdin_) {
+    live_ = ::fstat(STDIN_FILENO, &st) != 0 || !S_ISREG(st.st_mode);
     return;
+  }
   errno = 0;
   file_.open(path, std::ios::binary);
   if (!file_)
     throw proto::ConfigError(path, 0, "cannot open the input file" + reason());
+  live_ = ::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode);
 }
 
 OutputFile::OutputFile(const std::string& path, std::string what)

@@ -14,9 +14,12 @@ class InputFile {
   explicit InputFile(const std::string& path);
   std::istream& stream() { return is_stdin_ ? stdin_ : file_; }
   const std::string& name() const { return name_; }  // for messages: the path or "<stdin>"
+  // Not a regular file (a pipe, a FIFO, a terminal): its samples may come as they are made.
+  bool live() const { return live_; }
 
  private:
   bool is_stdin_;
+  bool live_ = false;
   std::string name_;
   std::ifstream file_;
   std::istream& stdin_;

@@ -55,18 +55,24 @@ void OfflinePipeline::finish() {
   deliver(estimator_.finish());
 }
 
+void OfflinePipeline::write_line(std::ostream& o, const std::string& json) const {
+  o << json << '\n';
+  if (out_.flush_each_line)
+    o.flush();
+}
+
 void OfflinePipeline::deliver(const est::StrideEstimator::Output& out) {
   for (const est::EarlyStride& e : out.early) {
     ++early_;
     if (out_.early != nullptr)
-      *out_.early << early_json(e) << '\n' << std::flush;
+      write_line(*out_.early, early_json(e));
   }
   for (const est::StrideResult& s : out.strides) {
     ++strides_;
     if (s.valid())
       ++valid_;
     if (out_.strides != nullptr)
-      *out_.strides << stride_json(s) << '\n' << std::flush;
+      write_line(*out_.strides, stride_json(s));
   }
   for (const est::TrajectoryPoint& p : out.trajectory) {
     if (out_.trajectory != nullptr)

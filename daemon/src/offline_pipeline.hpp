@@ -20,6 +20,9 @@ struct PipelineOutputs {
   TrajectoryCsvWriter* trajectory = nullptr;             // one CSV row per sample
   std::vector<est::TrajectoryPoint>* collect = nullptr;  // kept in memory (for metrics)
   std::ostream* early = nullptr;                         // one JSON line per early estimate
+  // Flush strides and early estimates line by line, for a live input (InputFile::live): each
+  // is seen as soon as it is made. Otherwise the streams write in blocks.
+  bool flush_each_line = false;
 };
 
 // The files a run writes: the strides (always; "-" = stdout), the trajectory and the early
@@ -56,6 +59,7 @@ class OfflinePipeline {
 
  private:
   void deliver(const est::StrideEstimator::Output& out);
+  void write_line(std::ostream& o, const std::string& json) const;
 
   est::Calibrator calibrator_;
   est::StrideEstimator estimator_;

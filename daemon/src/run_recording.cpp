@@ -54,7 +54,9 @@ int run_recording(const OfflineOptions& o, std::ostream& log) {
   check_settings(settings);
 
   OutputFiles files(o.strides, o.trajectory, o.early);
-  OfflinePipeline pipeline(settings, table, files.outputs());
+  PipelineOutputs out = files.outputs();
+  out.flush_each_line = input.live();
+  OfflinePipeline pipeline(settings, table, out);
   for (const est::RawSample& s : head)
     pipeline.feed(s);
   est::RawSample s;

@@ -108,6 +108,60 @@ TEST_F(GaitdOffline, WrittenRecordingReplaysExactly) {
   EXPECT_EQ(traj.size(), sensor.size() - 2);  // no comment lines
 }
 
+// A live input (a pipe): each stride is written as soon as it is made, not when the output's
+// buffer fills or the input ends. A file input's strides are the same lines.
+TEST_F(GaitdOffline, LiveInputWritesEachStrideAsItIsMade) {
+  const Result direct =
+      run("--simulate --sim-quality high --seed 7 --sim-duration 12 "
+          "--sim-write-sensor " +
+          quoted(file("sensor.csv")) + " --sim-write-calibration " + quoted(file("cal.json")));
+  ASSERT_EQ(direct.exit_code, 0) << direct.err;
+  const auto sensor = lines_of(slurp(file("sensor.csv")));
+  ASSERT_GT(sensor.size(), 2000u);
+
+  int in[2];
+  ASSERT_EQ(::pipe(in), 0);
+  const fs::path out = file("live.jsonl");
+  const pid_t pid = ::fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    ::dup2(in[0], STDIN_FILENO);
+    ::close(in[0]);
+    ::close(in[1]);
+    const std::string cal = file("cal.json").string(), o = out.string();
+    // --rate: no read-ahead of 2048 samples (10 s) to estimate it.
+    ::execl(GAITD_OFFLINE_EXE, GAITD_OFFLINE_EXE, "--input", "-", "--rate", "200", "--calibration",
+            cal.c_str(), "--strides", o.c_str(), static_cast<char*>(nullptr));
+    ::_exit(127);
+  }
+  ::close(in[0]);
+  // The first half of the walk (about 6 s, a few strides: far less than a write block).
+  std::string half;
+  for (std::size_t i = 0; i < sensor.size() / 2; ++i)
+    half += sensor[i] + "\n";
+  ASSERT_EQ(::write(in[1], half.data(), half.size()), static_cast<ssize_t>(half.size()));
+  std::vector<std::string> early_lines;
+  for (int i = 0; i < 200 && early_lines.empty(); ++i) {  // up to 20 s
+    ::usleep(100'000);
+    early_lines = lines_of(slurp(out));
+  }
+  std::string rest;
+  for (std::size_t i = sensor.size() / 2; i < sensor.size(); ++i)
+    rest += sensor[i] + "\n";
+  ASSERT_EQ(::write(in[1], rest.data(), rest.size()), static_cast<ssize_t>(rest.size()));
+  ::close(in[1]);
+  int status = 0;
+  ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
+
+  ASSERT_FALSE(early_lines.empty()) << "no stride was written while the input was open";
+  const auto all = lines_of(slurp(out));
+  EXPECT_LT(early_lines.size(), all.size());
+  for (std::size_t i = 0; i < early_lines.size(); ++i)
+    EXPECT_EQ(early_lines[i], all[i]);
+  EXPECT_EQ(slurp(out), direct.out);
+}
+
 // A noiseless walk written in physical units, as a lab's CSV export would be.
 void write_physical_csv(const fs::path& path, bool deg_and_g) {
   const double kg = 9.81;
