@@ -245,6 +245,9 @@ class Receiver {
       }
       return;
     }
+    // EARLY lines (one per stride too) are counted, not read.
+    if (l.starts_with(R"({"class":"EARLY")"))
+      return;
     const Json j = Json::parse(l, nullptr, false);
     const std::string cls = j.is_object() ? j.value("class", "") : "";
     if (cls == "DROPPED") {

@@ -216,6 +216,7 @@ std::vector<Variant> GridSettings::variants() const {
 RunResult run_one(const Variant& v, const sim::SensorModel& model, const sim::Recording& rec,
                   double temp_c, double rate_hz) {
   est::StrideEstimator est(estimator_settings(v, rate_hz));
+  est.set_early(false);  // the study scores the trajectory; the strides are the same without
   est::Calibrator cal(calibration(v, model, temp_c));
   std::vector<est::TrajectoryPoint> traj;
   traj.reserve(rec.raw.size());
