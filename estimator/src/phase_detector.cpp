@@ -138,18 +138,25 @@ std::optional<LabelledSample> ShoeDetector::push(const ImuSample& s) {
   return LabelledSample{*v.sample, v.still, v.statistic};
 }
 
-LabelView ShoeDetector::push_view(const ImuSample& s) {
-  bool fresh = false;
+// The storage after the window; when the storage is used up, the window is moved to its
+// front first.
+ImuSample& ShoeDetector::slot() {
   if (first_ + n_ == buf_.size()) {
     std::copy(buf_.begin() + static_cast<std::ptrdiff_t>(first_),
               buf_.begin() + static_cast<std::ptrdiff_t>(first_ + n_), buf_.begin());
     std::copy(gyro_term_.begin() + static_cast<std::ptrdiff_t>(first_),
               gyro_term_.begin() + static_cast<std::ptrdiff_t>(first_ + n_), gyro_term_.begin());
     first_ = 0;
-    fresh = true;
+    fresh_ = true;
   }
+  return buf_[first_ + n_];
+}
+
+LabelView ShoeDetector::push_slot() {
+  const bool fresh = fresh_;
+  fresh_ = false;
+  const ImuSample& s = buf_[first_ + n_];
   const double gt = gyro_term(s);
-  buf_[first_ + n_] = s;
   gyro_term_[first_ + n_] = gt;
   sum_f_ += s.f_b;
   sum_f2_ += s.f_b.squaredNorm();

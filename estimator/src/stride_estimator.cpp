@@ -145,8 +145,15 @@ StrideEstimator::Output StrideEstimator::feed(const ImuSample& sample) {
   out_strides_.clear();
   out_traj_.clear();
   out_early_.clear();
-  const ImuSample checked = check_sample(sample);
-  const LabelView v = std::visit([&](auto& d) { return d.push_view(checked); }, detector_);
+  // The sample is checked where the detector keeps it (one copy of it, not two).
+  const LabelView v = std::visit(
+      [&](auto& d) {
+        ImuSample& s = d.slot();
+        s = sample;
+        check_sample(s);
+        return d.push_slot();
+      },
+      detector_);
   if (v.sample != nullptr)
     process(*v.sample, v.still);
   return {out_strides_, out_traj_, out_early_};
@@ -181,8 +188,7 @@ StrideEstimator::Output StrideEstimator::finish() {
 
 // Counts the sample's conditions and makes it safe to integrate: a non-finite channel is
 // replaced by the last good value, and the time checks add kTimeBackwards / kTimeJump.
-ImuSample StrideEstimator::check_sample(const ImuSample& in) {
-  ImuSample s = in;
+void StrideEstimator::check_sample(ImuSample& s) {
   ++counters_.samples;
   // A finite sum has no NaN or infinity among its terms; a sum that is not (an overflow, or
   // one of them) is checked channel by channel.
@@ -217,7 +223,7 @@ ImuSample StrideEstimator::check_sample(const ImuSample& in) {
 
   const std::uint32_t f = s.flags;
   if (f == kSampleOk)
-    return s;
+    return;
   if ((f & kSaturated) != 0)
     ++counters_.saturated;
   if ((f & kCounterGap) != 0)
@@ -234,18 +240,19 @@ ImuSample StrideEstimator::check_sample(const ImuSample& in) {
     ++counters_.time_jumps;
   if ((f & kMissingChannel) != 0)
     ++counters_.missing_channel;
-  return s;
 }
 
+// Each sample is copied once, into the buffer that keeps it (candidate_, recent_, pending_
+// or seg_), with its index.
 void StrideEstimator::process(const ImuSample& sample, bool still) {
-  Buffered b{sample, next_index_++, Quaternion::identity()};
+  const std::uint64_t index = next_index_++;
   switch (state_) {
     case State::kWaitStill:
       if (!still) {
         candidate_.clear();
         break;
       }
-      candidate_.push_back(b);
+      candidate_.emplace_back(sample, index, Quaternion::identity());
       if (candidate_.size() >= min_still_n_) {
         stance_seg_origin_index_ = candidate_.front().index;
         stance_p_seg_.setZero();
@@ -253,27 +260,28 @@ void StrideEstimator::process(const ImuSample& sample, bool still) {
         for (const Buffered& c : candidate_)
           f += c.s.f_b;
         start_tracking(tilt_with_heading(f), candidate_.front().s.t_s);
-        begin_stance(candidate_.front(), true);
+        begin_stance(candidate_.front().s, candidate_.front().index, true);
         for (std::size_t i = 1; i < candidate_.size(); ++i)
-          add_to_stance(candidate_[i], true);
+          add_to_stance(candidate_[i].s, candidate_[i].index, true);
         candidate_.clear();
         state_ = State::kStance;
       }
       break;
     case State::kStance:
       if (still) {
-        on_still_in_stance(b);
+        on_still_in_stance(sample, index);
       } else {
-        on_moving_in_stance(b);
+        on_moving_in_stance(sample, index);
       }
       break;
     case State::kMotion:
-      on_sample_in_motion(b, still);
+      on_sample_in_motion(sample, index, still);
       break;
   }
 }
 
-void StrideEstimator::begin_stance(const Buffered& b, bool use_accel, bool emitted) {
+void StrideEstimator::begin_stance(const ImuSample& s, std::uint64_t index, bool use_accel,
+                                   bool emitted) {
   f_sum_.setZero();
   f_count_ = 0;
   w_sum_.setZero();
@@ -283,19 +291,21 @@ void StrideEstimator::begin_stance(const Buffered& b, bool use_accel, bool emitt
   rest_w_sum_.setZero();
   rest_count_ = 0;
   recent_.clear();
-  stance_onset_t_ = b.s.t_s;
+  stance_onset_t_ = s.t_s;
   stance_reasons_ = 0;
-  add_to_stance(b, use_accel, emitted);
+  add_to_stance(s, index, use_accel, emitted);
 }
 
 // A foot-flat sample. The newest preroll_n_ + 1 of them wait in recent_: the motion may have
 // begun among them before the detector said so, so a heel-off starts the integration at the
 // oldest of them, and they enter the accelerometer mean (if use_accel) and the trajectory
 // (if not emitted yet) only once they are older.
-void StrideEstimator::add_to_stance(const Buffered& b, bool use_accel, bool emitted) {
-  stance_reasons_ |= reasons_of(b.s.flags);
+void StrideEstimator::add_to_stance(const ImuSample& s, std::uint64_t index, bool use_accel,
+                                    bool emitted) {
+  stance_reasons_ |= reasons_of(s.flags);
   StanceEntry& e = recent_.push_back();
-  e.b = b;
+  e.b.s = s;  // e.b.q is not read in a foot-flat
+  e.b.index = index;
   e.use_accel = use_accel;
   e.emitted = emitted;
   if (recent_.size() <= preroll_n_ + 1)
@@ -342,20 +352,20 @@ Eigen::Vector3d StrideEstimator::stance_mean_f() const {
   return n > 0 ? Eigen::Vector3d(sum / static_cast<double>(n)) : Eigen::Vector3d(0, 0, 1);
 }
 
-void StrideEstimator::on_still_in_stance(const Buffered& b) {
+void StrideEstimator::on_still_in_stance(const ImuSample& s, std::uint64_t index) {
   if (!pending_.empty()) {
     // A motion shorter than min_motion_s: noise or a shuffle, not a heel-off. Its samples
     // stay part of the foot-flat (but not of the accelerometer mean: they were moving).
     ++counters_.ignored_motions;
     for (const Buffered& p : pending_)
-      add_to_stance(p, false, false);
+      add_to_stance(p.s, p.index, false, false);
     pending_.clear();
   }
-  add_to_stance(b, true, false);
+  add_to_stance(s, index, true, false);
 }
 
-void StrideEstimator::on_moving_in_stance(const Buffered& b) {
-  pending_.push_back(b);
+void StrideEstimator::on_moving_in_stance(const ImuSample& s, std::uint64_t index) {
+  pending_.emplace_back(s, index, Quaternion::identity());
   if (pending_.size() >= min_motion_n_)
     start_motion();
 }
@@ -398,12 +408,12 @@ void StrideEstimator::start_motion() {
   xr_.push_back(rotate_to_ref(q0, gain_int_ * k0.s.f_b));
   early_done_ = false;
   for (std::size_t i = first + 1; i < recent_.size(); ++i)
-    append_propagated(recent_[i].b);
+    append_propagated(recent_[i].b.s, recent_[i].b.index);
   heel_off_k_ = recent_.size() - first;  // the first sample the detector called moving
   recent_.clear();
   // append_propagated leaves pending_ alone; it keeps its capacity for the next heel-off.
   for (const Buffered& p : pending_)
-    append_propagated(p);
+    append_propagated(p.s, p.index);
   pending_.clear();
 }
 
@@ -481,40 +491,39 @@ void StrideEstimator::update_accel_gain() {
 
 // Eq. (3): q_{k+1} = exp(Ω T) q_k with T = t_{k+1} - t_k and, by default, the mean rate of
 // the two samples (the paper holds ω_k over the step); less the stance bias estimate.
-void StrideEstimator::append_propagated(const Buffered& b) {
+void StrideEstimator::append_propagated(const ImuSample& s, std::uint64_t index) {
   const Buffered& prev = seg_.back();
-  const double dt = std::max(0.0, b.s.t_s - prev.s.t_s);
+  const double dt = std::max(0.0, s.t_s - prev.s.t_s);
   const Eigen::Vector3d w =
-      (s_.midpoint_rate ? Eigen::Vector3d(0.5 * (prev.s.omega_b + b.s.omega_b)) : prev.s.omega_b) -
+      (s_.midpoint_rate ? Eigen::Vector3d(0.5 * (prev.s.omega_b + s.omega_b)) : prev.s.omega_b) -
       b_int_;
   // Eq. (3) is exact, so q stays a unit quaternion but for rounding; it is renormalised every
   // kRenormalizeEvery-th sample rather than at every step, which keeps |q| - 1 below 1e-14
   // and takes the renormalisation off the chain from one sample's attitude to the next.
   Quaternion q = propagate(prev.q, w, dt);  // before push_back moves prev
-  if (b.index % kRenormalizeEvery == 0)
+  if (index % kRenormalizeEvery == 0)
     q = renormalized(q);
-  seg_.push_back(b);
-  seg_.back().q = q;
-  xr_.push_back(rotate_to_ref(q, gain_int_ * b.s.f_b));
+  seg_.emplace_back(s, index, q);
+  xr_.push_back(rotate_to_ref(q, gain_int_ * s.f_b));
   live_.att.q = q;  // its Euler angles when read
   live_euler_stale_ = true;
   live_from_att_ = false;
-  live_.t_s = b.s.t_s;
+  live_.t_s = s.t_s;
   live_.moving = true;
   live_.known = true;
-  seg_reasons_ |= reasons_of(b.s.flags);
+  seg_reasons_ |= reasons_of(s.flags);
 }
 
-void StrideEstimator::on_sample_in_motion(const Buffered& b, bool still) {
+void StrideEstimator::on_sample_in_motion(const ImuSample& s, std::uint64_t index, bool still) {
   const bool last_ff = static_cast<int>(inner_ff_.size()) + 1 >= s_.cycles_per_update;
   if (!inner_stance_ && !still && last_ff && still_run_ >= min_still_n_) {
     // The foot-flat ended before the end window was full: the interval ends at its last
     // still sample, and this sample is the first of the next motion.
     end_interval(seg_.size() - still_run_);
-    on_moving_in_stance(b);
+    on_moving_in_stance(s, index);
     return;
   }
-  append_propagated(b);
+  append_propagated(s, index);
   // The motion (the foot-flat samples at the end not counted) is longer than max_swing_s.
   if (seg_.size() > max_seg_n_ + (still ? still_run_ + 1 : 0)) {
     drop_interval();
@@ -856,9 +865,9 @@ void StrideEstimator::end_interval(std::size_t onset) {
   // Its samples up to M were reported as part of this interval already. Those tracked here
   // (track_r above) are not tracked again one by one.
   defer_tracking_ = track_here;
-  begin_stance(seg_[onset], /*use_accel=*/settle_n_ == 0, /*emitted=*/true);
+  begin_stance(seg_[onset].s, seg_[onset].index, /*use_accel=*/settle_n_ == 0, /*emitted=*/true);
   for (std::size_t k = onset + 1; k <= m; ++k) {
-    add_to_stance(seg_[k], k >= onset + settle_n_, true);
+    add_to_stance(seg_[k].s, seg_[k].index, k >= onset + settle_n_, true);
   }
   defer_tracking_ = false;
   if (track_here) {

@@ -17,6 +17,9 @@
 // look-ahead); flush() returns the samples still held at the end of a recording. Minimum
 // durations of foot-flat and motion are applied by the estimator, not here.
 //
+// slot() and push_slot() are push_view() without a copy of the sample: the caller writes the
+// sample into slot() (the detector's own storage) and push_slot() takes it.
+//
 // set_gyro_bias(b) makes both test ω - b instead of ω (the estimator's stance estimate of the
 // gyro bias, when it makes one); the samples they return are unchanged.
 #pragma once
@@ -69,6 +72,8 @@ class GyroPhaseDetector {
   std::size_t delay() const { return 0; }
   std::optional<LabelledSample> push(const ImuSample& s);
   LabelView push_view(const ImuSample& s);
+  ImuSample& slot() { return slot_; }
+  LabelView push_slot() { return push_view(slot_); }
   std::vector<LabelledSample> flush() { return {}; }
   void set_gyro_bias(const Eigen::Vector3d& b) { bias_ = b; }
 
@@ -76,6 +81,7 @@ class GyroPhaseDetector {
   GyroDetectorSettings s_;
   Eigen::Vector3d bias_{0, 0, 0};  // rad/s
   bool still_ = true;
+  ImuSample slot_;
 };
 
 class ShoeDetector {
@@ -85,7 +91,12 @@ class ShoeDetector {
   std::size_t delay() const { return half_; }
   std::size_t window() const { return 2 * half_ + 1; }
   std::optional<LabelledSample> push(const ImuSample& s);
-  LabelView push_view(const ImuSample& s);
+  LabelView push_view(const ImuSample& s) {
+    slot() = s;
+    return push_slot();
+  }
+  ImuSample& slot();
+  LabelView push_slot();
   std::vector<LabelledSample> flush();
   void set_gyro_bias(const Eigen::Vector3d& b);
 
@@ -110,6 +121,7 @@ class ShoeDetector {
   std::vector<ImuSample> buf_;
   std::vector<double> gyro_term_;  // |ω_j - b|²/σ_ω² of buf_[j], with the current bias b
   std::size_t first_ = 0, n_ = 0;
+  bool fresh_ = false;  // slot() moved the window: push_slot() sums it afresh
   // Running sums over the window, for push(): Σ f_j, Σ |f_j|², Σ gyro_term_j. Each new
   // sample is added and the one leaving subtracted; they are summed afresh whenever the
   // window is moved (every 3 W samples, which bounds the rounding they collect), when the

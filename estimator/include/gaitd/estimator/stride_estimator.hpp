@@ -239,18 +239,18 @@ class StrideEstimator {
   };
 
   void process(const ImuSample& sample, bool still);
-  ImuSample check_sample(const ImuSample& in);
-  void on_still_in_stance(const Buffered& b);
-  void on_moving_in_stance(const Buffered& b);
-  void on_sample_in_motion(const Buffered& b, bool still);
+  void check_sample(ImuSample& s);
+  void on_still_in_stance(const ImuSample& s, std::uint64_t index);
+  void on_moving_in_stance(const ImuSample& s, std::uint64_t index);
+  void on_sample_in_motion(const ImuSample& s, std::uint64_t index, bool still);
   void start_motion();
-  void append_propagated(const Buffered& b);
+  void append_propagated(const ImuSample& s, std::uint64_t index);
   void end_interval(std::size_t onset);
   void make_early(std::size_t onset);
   Quaternion end_error(const Eigen::Vector3d& f_r, std::size_t m, double& angle) const;
   void drop_interval();
-  void begin_stance(const Buffered& b, bool use_accel, bool emitted = false);
-  void add_to_stance(const Buffered& b, bool use_accel, bool emitted = false);
+  void begin_stance(const ImuSample& s, std::uint64_t index, bool use_accel, bool emitted = false);
+  void add_to_stance(const ImuSample& s, std::uint64_t index, bool use_accel, bool emitted = false);
   Eigen::Vector3d stance_mean_f() const;
   void emit_stance_point(const Buffered& b);
   Quaternion stance_attitude() const;
