@@ -599,10 +599,10 @@ void write_quat(JsonWriter& w, const est::Quaternion& q) {
       .end_array();
 }
 
-}  // namespace
-
-void write_stride_fields(JsonWriter& w, const est::StrideResult& s) {
-  const est::Quaternion& q = s.attitude_end.q;
+// The fields a StrideResult and an EarlyStride share, t_start_s .. heading_change_deg, in
+// the order both objects have them.
+template <class S>
+void write_stride_times_and_path(JsonWriter& w, const S& s) {
   w.key("t_start_s").number(s.t_start_s, kTimeDecimals);
   w.key("t_heel_off_s").number(s.t_heel_off_s, kTimeDecimals);
   w.key("t_end_s").number(s.t_end_s, kTimeDecimals);
@@ -613,6 +613,13 @@ void write_stride_fields(JsonWriter& w, const est::StrideResult& s) {
   w.key("displacement_m");
   write_vec(w, s.displacement_r, kLengthDecimals);
   w.key("heading_change_deg").number(s.heading_change_rad * kRadToDeg, kAngleDecimals);
+}
+
+}  // namespace
+
+void write_stride_fields(JsonWriter& w, const est::StrideResult& s) {
+  const est::Quaternion& q = s.attitude_end.q;
+  write_stride_times_and_path(w, s);
   w.key("max_clearance_m").number(s.max_clearance_m, kLengthDecimals);
   w.key("speed_mps").number(s.speed_mps, kLengthDecimals);
   w.key("q_end");
@@ -675,18 +682,25 @@ void write_stride_head(JsonWriter& w, const char* cls, const std::string& device
   w.key("time").string(iso_time(time_unix_s));
 }
 
-}  // namespace
-
-std::string stride_line(const StrideRecord& record) {
+// The line of a STRIDE or EARLY object: its head, then what write_fields writes.
+template <class Record, class WriteFields>
+std::string stride_head_line(const char* cls, const Record& record, WriteFields write_fields) {
   std::string out;
   out.reserve(640);
   JsonWriter w(out);
   w.begin_object();
-  write_stride_head(w, "STRIDE", record.device, record.index, record.session, record.time_unix_s);
-  write_stride_fields(w, record.result);
+  write_stride_head(w, cls, record.device, record.index, record.session, record.time_unix_s);
+  write_fields(w);
   w.end_object();
   out += '\n';
   return out;
+}
+
+}  // namespace
+
+std::string stride_line(const StrideRecord& record) {
+  return stride_head_line("STRIDE", record,
+                          [&](JsonWriter& w) { write_stride_fields(w, record.result); });
 }
 
 Json stride(const StrideRecord& record) {
@@ -695,16 +709,7 @@ Json stride(const StrideRecord& record) {
 
 void write_early_fields(JsonWriter& w, const est::EarlyStride& e) {
   w.key("t_s").number(e.t_s, kTimeDecimals);
-  w.key("t_start_s").number(e.t_start_s, kTimeDecimals);
-  w.key("t_heel_off_s").number(e.t_heel_off_s, kTimeDecimals);
-  w.key("t_end_s").number(e.t_end_s, kTimeDecimals);
-  w.key("duration_s").number(e.duration_s, kTimeDecimals);
-  w.key("stance_s").number(e.stance_s, kTimeDecimals);
-  w.key("swing_s").number(e.swing_s, kTimeDecimals);
-  w.key("length_m").number(e.length_m, kLengthDecimals);
-  w.key("displacement_m");
-  write_vec(w, e.displacement_r, kLengthDecimals);
-  w.key("heading_change_deg").number(e.heading_change_rad * kRadToDeg, kAngleDecimals);
+  write_stride_times_and_path(w, e);
   w.key("speed_mps").number(e.speed_mps, kLengthDecimals);
   w.key("slerp_correction_deg").number(e.slerp_correction_rad * kRadToDeg, kAngleDecimals);
   w.key("valid").boolean(e.valid());
@@ -713,15 +718,8 @@ void write_early_fields(JsonWriter& w, const est::EarlyStride& e) {
 }
 
 std::string early_line(const EarlyRecord& record) {
-  std::string out;
-  out.reserve(512);
-  JsonWriter w(out);
-  w.begin_object();
-  write_stride_head(w, "EARLY", record.device, record.index, record.session, record.time_unix_s);
-  write_early_fields(w, record.early);
-  w.end_object();
-  out += '\n';
-  return out;
+  return stride_head_line("EARLY", record,
+                          [&](JsonWriter& w) { write_early_fields(w, record.early); });
 }
 
 Json early(const EarlyRecord& record) {

@@ -144,7 +144,8 @@ JsonWriter& JsonWriter::number(double x, int decimals) {
   return *this;
 }
 
-JsonWriter& JsonWriter::integer(std::uint64_t x) {
+template <class I>
+JsonWriter& JsonWriter::write_integer(I x) {
   separate();
   char buf[24];
   out_.append(buf, static_cast<std::size_t>(std::to_chars(buf, buf + sizeof buf, x).ptr - buf));
@@ -152,12 +153,11 @@ JsonWriter& JsonWriter::integer(std::uint64_t x) {
   return *this;
 }
 
+JsonWriter& JsonWriter::integer(std::uint64_t x) {
+  return write_integer(x);
+}
 JsonWriter& JsonWriter::integer(std::int64_t x) {
-  separate();
-  char buf[24];
-  out_.append(buf, static_cast<std::size_t>(std::to_chars(buf, buf + sizeof buf, x).ptr - buf));
-  comma_ = true;
-  return *this;
+  return write_integer(x);
 }
 
 JsonWriter& JsonWriter::boolean(bool b) {

@@ -216,9 +216,9 @@ OJson head(const char* cls, const std::string& device, std::uint64_t index, std:
   return j;
 }
 
-OJson expected_stride(const client::StrideRecord& r) {
-  const est::StrideResult& s = r.result;
-  OJson j = head("STRIDE", r.device, r.index, r.session, r.time_unix_s);
+// t_start_s .. heading_change_deg, as STRIDE and EARLY both have them.
+template <class S>
+void times_and_path(OJson& j, const S& s) {
   j["t_start_s"] = number(s.t_start_s, 6);
   j["t_heel_off_s"] = number(s.t_heel_off_s, 6);
   j["t_end_s"] = number(s.t_end_s, 6);
@@ -228,6 +228,12 @@ OJson expected_stride(const client::StrideRecord& r) {
   j["length_m"] = number(s.length_m, 6);
   j["displacement_m"] = vec(s.displacement_r, 6);
   j["heading_change_deg"] = number(s.heading_change_rad * kDeg, 4);
+}
+
+OJson expected_stride(const client::StrideRecord& r) {
+  const est::StrideResult& s = r.result;
+  OJson j = head("STRIDE", r.device, r.index, r.session, r.time_unix_s);
+  times_and_path(j, s);
   j["max_clearance_m"] = number(s.max_clearance_m, 6);
   j["speed_mps"] = number(s.speed_mps, 6);
   j["q_end"] = quat(s.attitude_end.q);
@@ -245,15 +251,7 @@ OJson expected_early(const client::EarlyRecord& r) {
   const est::EarlyStride& e = r.early;
   OJson j = head("EARLY", r.device, r.index, r.session, r.time_unix_s);
   j["t_s"] = number(e.t_s, 6);
-  j["t_start_s"] = number(e.t_start_s, 6);
-  j["t_heel_off_s"] = number(e.t_heel_off_s, 6);
-  j["t_end_s"] = number(e.t_end_s, 6);
-  j["duration_s"] = number(e.duration_s, 6);
-  j["stance_s"] = number(e.stance_s, 6);
-  j["swing_s"] = number(e.swing_s, 6);
-  j["length_m"] = number(e.length_m, 6);
-  j["displacement_m"] = vec(e.displacement_r, 6);
-  j["heading_change_deg"] = number(e.heading_change_rad * kDeg, 4);
+  times_and_path(j, e);
   j["speed_mps"] = number(e.speed_mps, 6);
   j["slerp_correction_deg"] = number(e.slerp_correction_rad * kDeg, 4);
   j["valid"] = e.valid();

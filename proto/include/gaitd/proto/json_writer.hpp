@@ -38,6 +38,8 @@ class JsonWriter {
   JsonWriter& string(std::string_view s);
 
  private:
+  template <class I>
+  JsonWriter& write_integer(I x);
   void separate() {
     if (comma_)
       out_ += ',';
