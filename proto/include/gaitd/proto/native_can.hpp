@@ -118,8 +118,8 @@ class NativeCanEncoder {
 struct SampleClockSettings {
   double smoothing = 1.0 / 2048.0;  // weight of one sample's receive time in the offset (0, 1]
   unsigned settle_samples = 200;    // after anchoring: follow the earliest receive time
-  double max_step = 0.5;            // largest offset change per sample, in sample periods (0, 1)
-  double resync_s = 0.25;           // re-anchor when a receive time is this far off, s
+  double max_step = 0.5;          // largest offset change per sample, in sample periods (0, 1)
+  double resync_s = 0.25;         // re-anchor when a receive time is this far off, s
 
   std::string validate() const;
 };
