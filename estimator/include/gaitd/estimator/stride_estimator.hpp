@@ -233,6 +233,10 @@ class StrideEstimator {
   };
 
   struct Buffered {
+    Buffered() = default;
+    // For emplace_back (clang 14 has no C++20 parenthesised aggregate initialisation).
+    Buffered(const ImuSample& sample, std::uint64_t i, const Quaternion& attitude)
+        : s(sample), index(i), q(attitude) {}
     ImuSample s;
     std::uint64_t index = 0;
     Quaternion q;  // propagated attitude q_k (eq. 3)
