@@ -732,7 +732,6 @@ void StrideEstimator::end_interval(std::size_t onset) {
     if (track)
       track_r += fk_r;
   }
-  heading_src_ = normalized(seg_[m].q);
   double correction = 0.0;
   const Quaternion qe = end_error(f_r, m, correction);
   const SlerpFromIdentity slerp_path(qe);  // eq. (8), from [1, 0, 0, 0]
