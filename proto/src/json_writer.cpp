@@ -102,30 +102,30 @@ void append_json_number(std::string& out, double x, int decimals) {
   out.append(buf, static_cast<std::size_t>(p - buf));
 }
 
+JsonWriter& JsonWriter::open(char bracket) {
+  separate();
+  out_ += bracket;
+  comma_ = false;
+  return *this;
+}
+
+JsonWriter& JsonWriter::close(char bracket) {
+  out_ += bracket;
+  comma_ = true;
+  return *this;
+}
+
 JsonWriter& JsonWriter::begin_object() {
-  separate();
-  out_ += '{';
-  comma_ = false;
-  return *this;
+  return open('{');
 }
-
 JsonWriter& JsonWriter::end_object() {
-  out_ += '}';
-  comma_ = true;
-  return *this;
+  return close('}');
 }
-
 JsonWriter& JsonWriter::begin_array() {
-  separate();
-  out_ += '[';
-  comma_ = false;
-  return *this;
+  return open('[');
 }
-
 JsonWriter& JsonWriter::end_array() {
-  out_ += ']';
-  comma_ = true;
-  return *this;
+  return close(']');
 }
 
 JsonWriter& JsonWriter::key(std::string_view k) {

@@ -38,6 +38,8 @@ class JsonWriter {
   JsonWriter& string(std::string_view s);
 
  private:
+  JsonWriter& open(char bracket);   // a container begins: no ',' before its first value
+  JsonWriter& close(char bracket);  // it ends: the next value needs a ','
   template <class I>
   JsonWriter& write_integer(I x);
   void separate() {
