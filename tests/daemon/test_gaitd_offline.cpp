@@ -143,7 +143,9 @@ TEST_F(GaitdOffline, LiveInputWritesEachStrideAsItIsMade) {
   std::vector<std::string> early_lines;
   for (int i = 0; i < 200 && early_lines.empty(); ++i) {  // up to 20 s
     ::usleep(100'000);
-    early_lines = lines_of(slurp(out));
+    std::string text = slurp(out);
+    text.erase(text.find_last_of('\n') + 1);  // a line still being written is not read
+    early_lines = lines_of(text);
   }
   std::string rest;
   for (std::size_t i = sensor.size() / 2; i < sensor.size(); ++i)
