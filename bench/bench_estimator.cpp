@@ -126,13 +126,15 @@ BENCHMARK_CAPTURE(BM_CalibrateSample, steady_temp, false);
 BENCHMARK_CAPTURE(BM_CalibrateSample, new_temp_every_sample, true);
 
 // The zero-velocity detector, one sample pushed (and one labelled sample out), over the
-// walk's calibrated samples with the estimator's default settings at 200 Hz.
+// walk's calibrated samples with the estimator's default settings at 200 Hz, as the
+// estimator pushes it (slot() and push_slot(): the label, without the statistic).
 template <class Detector>
 void run_detector(benchmark::State& state, Detector& det) {
   const std::vector<ImuSample>& s = walk().cal;
   std::size_t k = 0;
   for (auto _ : state) {
-    auto out = det.push(s[k]);
+    det.slot() = s[k];
+    const LabelView out = det.push_slot();
     benchmark::DoNotOptimize(out);
     if (++k == kCycle)
       k = 0;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <sstream>
 
 namespace gaitd::est {
@@ -66,7 +67,8 @@ ShoeDetector::ShoeDetector(const ShoeDetectorSettings& s, double rate_hz) : s_(s
   half_ = static_cast<std::size_t>(n) / 2;  // W = 2*half+1 ≥ 3
   if (half_ < 1)
     half_ = 1;
-  inv_sa2_ = 1.0 / (s_.sigma_accel_mps2 * s_.sigma_accel_mps2);
+  sa2_ = s_.sigma_accel_mps2 * s_.sigma_accel_mps2;
+  inv_sa2_ = 1.0 / sa2_;
   inv_sg2_ = 1.0 / (s_.sigma_gyro_radps * s_.sigma_gyro_radps);
   inv_w_ = 1.0 / static_cast<double>(window());
   buf_.resize(4 * window());
@@ -118,7 +120,7 @@ LabelledSample ShoeDetector::label(std::size_t centre) const {
 // from the running sums: with f̄ = Σ f_j / n and ĝ = f̄/|f̄|,
 //   Σ |f_j - g ĝ|² = (Σ |f_j|² - n |f̄|²) + n (|f̄| - g)²,
 // the spread about the mean plus the mean's distance from g (no cancellation in the second).
-LabelView ShoeDetector::label_whole_window() const {
+double ShoeDetector::statistic_whole_window() const {
   const double n = static_cast<double>(n_);
   const double inv_n = n_ == window() ? inv_w_ : 1.0 / n;
   const Eigen::Vector3d f_mean = sum_f_ * inv_n;
@@ -127,8 +129,19 @@ LabelView ShoeDetector::label_whole_window() const {
   const double g = s_.gravity_mps2;
   const double spread = fn > 0.0 ? std::max(0.0, sum_f2_ - n * fn * fn) + n * (fn - g) * (fn - g)
                                  : sum_f2_ - 2.0 * g * sum_f_.z() + n * g * g;
-  const double t = (spread * inv_sa2_ + sum_gt_) * inv_n;
-  return {&buf_[first_ + n_ - 1 - half_], t < s_.gamma, t};
+  return (spread * inv_sa2_ + sum_gt_) * inv_n;
+}
+
+// The label of the same sample, T_k < γ, without the square root |f̄| that T_k needs (it
+// is on every sample's path; the statistic is only read for tuning). With S = Σ f_j,
+// Σ |f_j - g ĝ|² = Σ |f_j|² - 2 g |S| + n g² (both branches above), so
+//   T_k < γ  ⇔  A < 2 g |S|,  A = Σ |f_j|² + n g² - (γ n - Σ gyro_term_j) σ_a²,
+// that is A < 0 or A² < 4 g² |S|². A sum that is not finite gives false (motion), as above.
+bool ShoeDetector::still_whole_window() const {
+  const double n = static_cast<double>(n_);
+  const double g = s_.gravity_mps2;
+  const double a = sum_f2_ + n * g * g - (s_.gamma * n - sum_gt_) * sa2_;
+  return a < 0.0 || a * a < 4.0 * g * g * sum_f_.squaredNorm();
 }
 
 std::optional<LabelledSample> ShoeDetector::push(const ImuSample& s) {
@@ -176,7 +189,8 @@ LabelView ShoeDetector::push_slot() {
   // the window is all of what the buffer holds.
   if (n_ < half_ + 1)
     return {};
-  return label_whole_window();
+  return {&buf_[first_ + n_ - 1 - half_], still_whole_window(),
+          std::numeric_limits<double>::quiet_NaN()};
 }
 
 std::vector<LabelledSample> ShoeDetector::flush() {

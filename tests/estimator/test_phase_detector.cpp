@@ -191,6 +191,66 @@ TEST(ShoeDetector, RunningSumsEqualTheDefinition) {
   EXPECT_LT(still, checked - 2000);
 }
 
+// The label the estimator takes (slot() and push_slot(), decided without the square root
+// that T_k needs) is T_k < γ by the definition, on windows whose T_k sweeps slowly across γ,
+// and on windows whose mean specific force is zero (ĝ undefined: the z axis), either side.
+TEST(ShoeDetector, LabelWithoutTheStatisticIsTheStatisticsLabel) {
+  for (const double sigma_a : {1.0, 20.0}) {
+    ShoeDetectorSettings s;
+    s.sigma_accel_mps2 = sigma_a;
+    ShoeDetector fast(s, 200.0), slow(s, 200.0);
+    const std::size_t w = fast.window();
+    std::mt19937_64 rng(11);
+    std::normal_distribution<double> n(0.0, 1.0);
+    std::vector<ImuSample> all;
+    std::size_t checked = 0, still = 0, near = 0;
+    for (std::size_t k = 0; k < 20000; ++k) {
+      ImuSample x;
+      x.t_s = static_cast<double>(k) * 0.005;
+      // The noise's scale sweeps through the threshold (T_k = γ near 0.55 σ_a).
+      const double scale = 0.55 * sigma_a * (1.0 + 0.5 * std::sin(static_cast<double>(k) * 0.003));
+      x.f_b = Eigen::Vector3d(0.3, -1.2, 9.7) + scale * Eigen::Vector3d(n(rng), n(rng), n(rng));
+      x.omega_b = 0.1 * Eigen::Vector3d(n(rng), n(rng), n(rng));
+      if (k >= 10000 && k < 10100)  // free fall: the window's mean is zero
+        x.f_b.setZero();
+      all.push_back(x);
+      fast.slot() = x;
+      const LabelView v = fast.push_slot();
+      const LabelView ref = slow.push_view(x);
+      ASSERT_EQ(v.sample != nullptr, ref.sample != nullptr);
+      if (v.sample == nullptr)
+        continue;
+      EXPECT_TRUE(std::isnan(v.statistic));
+      EXPECT_EQ(v.still, ref.still) << k;
+      if (k + 1 < w)
+        continue;
+      const std::vector<ImuSample> win(all.end() - static_cast<std::ptrdiff_t>(w), all.end());
+      const bool zero_mean = k >= 10000 + w - 1 && k < 10100;
+      const double t = zero_mean ? (s.gravity_mps2 * s.gravity_mps2 / (sigma_a * sigma_a) +
+                                    [&] {
+                                      double gt = 0.0;
+                                      for (const ImuSample& y : win)
+                                        gt += y.omega_b.squaredNorm() /
+                                              (s.sigma_gyro_radps * s.sigma_gyro_radps);
+                                      return gt / static_cast<double>(w);
+                                    }())
+                                 : shoe_statistic(win, s, Eigen::Vector3d::Zero());
+      if (zero_mean)
+        EXPECT_EQ(v.still, sigma_a > 10.0) << k;  // g²/σ_a² is 96 or 0.24 against γ = 1
+      if (std::abs(t - s.gamma) < 1e-9)
+        continue;  // within rounding of γ: either label
+      EXPECT_EQ(v.still, t < s.gamma) << "sample " << k << ", T_k " << t;
+      near += std::abs(t - s.gamma) < 0.05 ? 1 : 0;
+      still += v.still ? 1 : 0;
+      ++checked;
+    }
+    EXPECT_GT(checked, 19000u);
+    EXPECT_GT(near, 200u) << "σ_a " << sigma_a;  // the sweep crossed γ closely
+    EXPECT_GT(still, 1000u) << "σ_a " << sigma_a;
+    EXPECT_LT(still, checked - 1000) << "σ_a " << sigma_a;
+  }
+}
+
 TEST(DetectorSettings, ValidateInWords) {
   GyroDetectorSettings g;
   g.axis = 3;

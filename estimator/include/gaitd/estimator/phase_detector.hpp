@@ -93,8 +93,14 @@ class ShoeDetector {
   std::optional<LabelledSample> push(const ImuSample& s);
   LabelView push_view(const ImuSample& s) {
     slot() = s;
-    return push_slot();
+    LabelView v = push_slot();
+    if (v.sample != nullptr)
+      v.statistic = statistic_whole_window();
+    return v;
   }
+  // The estimator's path: slot() is where the next sample goes (written by the caller),
+  // push_slot() takes it in. Its label carries no statistic (NaN): push_view() and push()
+  // compute it, for tuning; the label is the same.
   ImuSample& slot();
   LabelView push_slot();
   std::vector<LabelledSample> flush();
@@ -102,7 +108,8 @@ class ShoeDetector {
 
  private:
   LabelledSample label(std::size_t centre) const;
-  LabelView label_whole_window() const;
+  double statistic_whole_window() const;
+  bool still_whole_window() const;
   void recompute_sums();
   double gyro_term(const ImuSample& s) const {
     return (s.omega_b - bias_).squaredNorm() * inv_sg2_;
@@ -111,6 +118,7 @@ class ShoeDetector {
   ShoeDetectorSettings s_;
   Eigen::Vector3d bias_{0, 0, 0};  // rad/s
   std::size_t half_ = 1;
+  double sa2_ = 1.0;      // σ_a², m²/s⁴
   double inv_sa2_ = 1.0;  // 1/σ_a², s⁴/m²
   double inv_sg2_ = 1.0;  // 1/σ_ω², s²/rad²
   double inv_w_ = 1.0;    // 1/W
