@@ -10,3 +10,4 @@ add_library(gaitd_estimator
 add_library(gaitd::estimator ALIAS gaitd_estimator)
 target_include_directories(gaitd_estimator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(gaitd_estimator PUBLIC Eigen3::Eigen PRIVATE gaitd::warnings)
+target_compile_options(gaitd_estimator PRIVATE -fno-math-errno)
