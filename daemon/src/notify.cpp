@@ -3,8 +3,16 @@
 #include <systemd/sd-daemon.h>
 
 #include <spdlog/spdlog.h>
+#include <sys/socket.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstddef>
 #include <cstdlib>
 #include <cstring>
+#include <string_view>
 
 namespace gaitd::daemon {
 
@@ -15,14 +23,76 @@ Notifier::Notifier(boost::asio::io_context& io) : timer_(io) {
   // > 0 when WATCHDOG_USEC is set and WATCHDOG_PID is unset or names this process.
   if (sd_watchdog_enabled(0, &usec) > 0 && usec > 0)
     watchdog_ = std::chrono::microseconds(usec);
+  if (!enabled_)
+    return;
+  // A path, or '@' and a name in the abstract namespace (sd_notify(3)). Anything else (a
+  // vsock address, say) is left to sd_notify.
+  const std::string_view name(sock);
+  sockaddr_un a{};
+  a.sun_family = AF_UNIX;
+  if ((name[0] == '/' || name[0] == '@') && name.size() < sizeof(a.sun_path)) {
+    std::memcpy(a.sun_path, name.data(), name.size());
+    if (name[0] == '@')
+      a.sun_path[0] = '\0';
+    const std::size_t len =
+        offsetof(sockaddr_un, sun_path) + name.size() + (name[0] == '/' ? 1 : 0);
+    address_.assign(reinterpret_cast<const char*>(&a), len);
+    fd_ = ::socket(AF_UNIX, SOCK_DGRAM | SOCK_CLOEXEC | SOCK_NONBLOCK, 0);
+    if (fd_ < 0)
+      spdlog::warn("sd_notify: cannot create a socket: {}", std::strerror(errno));
+  }
 }
+
+Notifier::~Notifier() {
+  if (fd_ >= 0)
+    ::close(fd_);
+}
+
+namespace {
+
+// The last state line of msg (READY=1, RELOADING=1 or STOPPING=1), or empty.
+std::string state_line(const std::string& msg) {
+  std::string last;
+  std::size_t b = 0;
+  while (b < msg.size()) {
+    const std::size_t e = std::min(msg.find('\n', b), msg.size());
+    const std::string_view line(msg.data() + b, e - b);
+    if (line == "READY=1" || line == "RELOADING=1" || line == "STOPPING=1")
+      last = line;
+    b = e + 1;
+  }
+  return last;
+}
+
+}  // namespace
 
 void Notifier::send(const std::string& state) {
   if (!enabled_)
     return;
-  const int r = sd_notify(0, state.c_str());
-  if (r < 0)
-    spdlog::warn("sd_notify: {}", std::strerror(-r));
+  if (fd_ < 0) {
+    const int r = sd_notify(0, state.c_str());
+    if (r < 0)
+      spdlog::warn("sd_notify: {}", std::strerror(-r));
+    return;
+  }
+  const std::string msg = pending_.empty() ? state : pending_ + "\n" + state;
+  const ssize_t n = ::sendto(fd_, msg.data(), msg.size(), MSG_DONTWAIT | MSG_NOSIGNAL,
+                             reinterpret_cast<const sockaddr*>(address_.data()),
+                             static_cast<socklen_t>(address_.size()));
+  if (n >= 0) {
+    pending_.clear();
+    return;
+  }
+  const int err = errno;
+  ++dropped_;
+  pending_ = state_line(msg);
+  // The first, and then one in a thousand: a manager that stopped reading gets a ping every
+  // half watchdog interval.
+  if (dropped_ == 1 || dropped_ % 1000 == 0) {
+    spdlog::warn("sd_notify: {} ({} message{} dropped so far{})", std::strerror(err), dropped_,
+                 dropped_ == 1 ? "" : "s",
+                 err == EAGAIN ? "; the service manager is not reading its notify socket" : "");
+  }
 }
 
 void Notifier::ready(std::string_view status) {

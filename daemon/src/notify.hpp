@@ -2,6 +2,10 @@
 // RELOADING=1 / STOPPING=1, and WATCHDOG=1 pings sent from the io_context itself, so that a
 // stalled event loop stops the pings and systemd restarts the service (WatchdogSec=).
 // Without NOTIFY_SOCKET (not started by systemd) every call is a no-op.
+// A message is sent without blocking: a service manager that does not read its socket must
+// not stall the event loop (and with it SIGTERM). When the socket's queue is full the message
+// is dropped and counted; a state it carried (READY=1, RELOADING=1, STOPPING=1) goes with the
+// next message.
 #pragma once
 
 #include <boost/asio/io_context.hpp>
@@ -30,6 +34,11 @@ class Notifier {
   void start_watchdog();
   void stop_watchdog();
   std::uint64_t pings() const { return pings_; }
+  std::uint64_t dropped() const { return dropped_; }  // messages the full queue refused
+
+  ~Notifier();
+  Notifier(const Notifier&) = delete;
+  Notifier& operator=(const Notifier&) = delete;
 
  private:
   void send(const std::string& state);
@@ -40,6 +49,10 @@ class Notifier {
   std::chrono::microseconds watchdog_{0};
   bool watchdog_running_ = false;
   std::uint64_t pings_ = 0;
+  int fd_ = -1;          // non-blocking datagram socket; -1: use sd_notify
+  std::string address_;  // sockaddr_un of NOTIFY_SOCKET, as bytes
+  std::string pending_;  // a state line a full queue refused
+  std::uint64_t dropped_ = 0;
 };
 
 }  // namespace gaitd::daemon

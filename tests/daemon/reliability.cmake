@@ -8,3 +8,9 @@ gaitd_add_test(test_reliability
   LABELS daemon reliability)
 add_dependencies(test_reliability gaitd)
 target_compile_definitions(test_reliability PRIVATE GAITD_EXE="$<TARGET_FILE:gaitd>")
+
+# The notify protocol sender: never blocks on a manager that does not read.
+gaitd_add_test(test_notify
+  SOURCES test_notify.cpp
+  LIBS gaitd::core
+  LABELS daemon reliability)
