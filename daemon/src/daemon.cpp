@@ -925,6 +925,7 @@ client::DeviceInfo Daemon::device_info(const Sensor& s) const {
   k.invalid_strides = ec.invalid_strides;
   k.saturated = ec.saturated;
   k.non_finite = ec.non_finite;
+  k.implausible = ec.implausible;
   k.time_backwards = ec.time_backwards;
   k.time_jumps = ec.time_jumps;
   k.temp_out_of_range = ec.temp_out_of_range;

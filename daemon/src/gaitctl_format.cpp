@@ -384,9 +384,9 @@ std::string status_text(const Json& s, const FormatOptions& opt) {
   out += "store " + str(s, "store", "(none)") + "  " + integer(s, "strides_stored") +
          " strides stored\n\n";
   static constexpr const char* kIssues[] = {
-      "decode_errors", "drops",           "bus_errors",     "counter_gaps",   "reopens",
-      "saturated",     "non_finite",      "time_backwards", "time_jumps",     "temp_out_of_range",
-      "temp_unknown",  "missing_channel", "too_long",       "ignored_motions"};
+      "decode_errors",     "drops",        "bus_errors",      "counter_gaps",   "reopens",
+      "saturated",         "non_finite",   "implausible",     "time_backwards", "time_jumps",
+      "temp_out_of_range", "temp_unknown", "missing_channel", "too_long",       "ignored_motions"};
   std::vector<std::vector<std::string>> rows;
   std::string cal_lines;  // each sensor's calibration, and its warning (protocol 1.2)
   if (s.contains("devices") && s["devices"].is_array())

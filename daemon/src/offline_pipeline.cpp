@@ -89,6 +89,7 @@ std::string counters_summary(const est::EstimatorCounters& c) {
       {"temp_out_of_range", c.temp_out_of_range},
       {"temp_unknown", c.temp_unknown},
       {"non_finite", c.non_finite},
+      {"implausible", c.implausible},
       {"time_backwards", c.time_backwards},
       {"time_jumps", c.time_jumps},
       {"missing_channel", c.missing_channel},

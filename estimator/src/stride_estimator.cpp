@@ -30,7 +30,7 @@ std::uint32_t reasons_of(std::uint32_t flags) {
     r |= kTemperatureOutOfRange;
   if ((flags & kTempUnknown) != 0)
     r |= kTemperatureUnknown;
-  if ((flags & (kNonFinite | kMissingChannel)) != 0)
+  if ((flags & (kNonFinite | kMissingChannel | kImplausible)) != 0)
     r |= kBadSample;
   if ((flags & (kTimeBackwards | kTimeJump)) != 0)
     r |= kTimeDiscontinuity;
@@ -67,8 +67,8 @@ std::string EstimatorSettings::validate() const {
   }
   if (!(min_swing_s >= 0.0))
     o << "min_swing_s must be >= 0\n";
-  if (!(max_swing_s > min_swing_s))
-    o << "max_swing_s must be greater than min_swing_s\n";
+  if (!(max_swing_s > min_swing_s) || !std::isfinite(max_swing_s))
+    o << "max_swing_s must be a number greater than min_swing_s\n";
   if (!(max_sample_gap_s > 0.0))
     o << "max_sample_gap_s must be > 0\n";
   if (rate_hz > 0.0 && max_sample_gap_s * rate_hz < 1.0) {
@@ -188,31 +188,54 @@ StrideEstimator::Output StrideEstimator::finish() {
 
 // Counts the sample's conditions and makes it safe to integrate: a non-finite channel is
 // replaced by the last good value, and the time checks add kTimeBackwards / kTimeJump.
+namespace {
+
+// Every component within ±max_abs, and so finite: a NaN fails the comparison.
+bool within(const Eigen::Vector3d& x, double max_abs) {
+  return std::abs(x.x()) <= max_abs && std::abs(x.y()) <= max_abs && std::abs(x.z()) <= max_abs;
+}
+
+}  // namespace
+
 void StrideEstimator::check_sample(ImuSample& s) {
   ++counters_.samples;
-  // A finite sum has no NaN or infinity among its terms; a sum that is not (an overflow, or
-  // one of them) is checked channel by channel.
-  const double sum =
-      s.t_s + (s.omega_b.x() + s.omega_b.y() + s.omega_b.z()) + (s.f_b.x() + s.f_b.y() + s.f_b.z());
-  if (!std::isfinite(sum) &&
-      (!std::isfinite(s.t_s) || !s.omega_b.allFinite() || !s.f_b.allFinite())) {
-    s.flags |= kNonFinite;
+  const bool w_ok = within(s.omega_b, kMaxPlausibleRateRadps);
+  const bool f_ok = within(s.f_b, kMaxPlausibleForceMps2);
+  if (!w_ok || !f_ok || !std::isfinite(s.t_s)) {
+    if (!std::isfinite(s.t_s) || !s.omega_b.allFinite() || !s.f_b.allFinite())
+      s.flags |= kNonFinite;
+    if ((!w_ok && s.omega_b.allFinite()) || (!f_ok && s.f_b.allFinite()))
+      s.flags |= kImplausible;
   }
   if (!std::isfinite(s.t_s))
     s.t_s = have_prev_ ? prev_t_ : 0.0;
   if (have_prev_) {
-    const double dt = s.t_s - prev_t_;
+    double dt = s.t_s - prev_t_;
+    // After a sample whose time went backwards: if this one follows it (and not the samples
+    // before it), the sensor's clock restarted there, and its time is the new base. Otherwise
+    // it was one bad time stamp, and the old base holds. Either way one time stamp far off
+    // (forwards or backwards) or a restart spoils the stride it falls in, not every later one.
+    if (back_pending_ && !(dt >= 0.0 && dt <= s_.max_sample_gap_s)) {
+      const double db = s.t_s - back_t_;
+      if (db >= 0.0 && db <= s_.max_sample_gap_s) {
+        prev_t_ = back_t_;
+        dt = db;
+      }
+    }
+    back_pending_ = false;
     if (dt < 0.0) {
       s.flags |= kTimeBackwards;
+      back_t_ = s.t_s;
+      back_pending_ = true;
       s.t_s = prev_t_;  // integrate it as a zero-length step
     } else if (dt > s_.max_sample_gap_s) {
       s.flags |= kTimeJump;
     }
   }
-  if ((s.flags & (kNonFinite | kMissingChannel)) != 0) {
-    if (!s.omega_b.allFinite() || (s.flags & kMissingChannel) != 0)
+  if ((s.flags & (kNonFinite | kMissingChannel | kImplausible)) != 0) {
+    if (!w_ok || (s.flags & kMissingChannel) != 0)
       s.omega_b = last_good_omega_;
-    if (!s.f_b.allFinite() || (s.flags & kMissingChannel) != 0)
+    if (!f_ok || (s.flags & kMissingChannel) != 0)
       s.f_b = last_good_f_;
   } else {
     last_good_omega_ = s.omega_b;
@@ -234,6 +257,8 @@ void StrideEstimator::check_sample(ImuSample& s) {
     ++counters_.temp_unknown;
   if ((f & kNonFinite) != 0)
     ++counters_.non_finite;
+  if ((f & kImplausible) != 0)
+    ++counters_.implausible;
   if ((f & kTimeBackwards) != 0)
     ++counters_.time_backwards;
   if ((f & kTimeJump) != 0)
@@ -493,7 +518,7 @@ void StrideEstimator::update_accel_gain() {
 // the two samples (the paper holds ω_k over the step); less the stance bias estimate.
 void StrideEstimator::append_propagated(const ImuSample& s, std::uint64_t index) {
   const Buffered& prev = seg_.back();
-  const double dt = std::max(0.0, s.t_s - prev.s.t_s);
+  const double dt = step_s(s.t_s, prev.s.t_s);
   const Eigen::Vector3d w =
       (s_.midpoint_rate ? Eigen::Vector3d(0.5 * (prev.s.omega_b + s.omega_b)) : prev.s.omega_b) -
       b_int_;
@@ -632,6 +657,10 @@ void StrideEstimator::make_early(std::size_t onset) {
   r.reasons = seg_reasons_;
   if (r.swing_s < s_.min_swing_s)
     r.reasons |= kTooShort;
+  // Across a time stamp far off (a corrupt one: a step of 1e300 s, say) the weights of the
+  // sums above are not finite; the stride itself follows, invalid, and no estimate precedes it.
+  if (!p_m.allFinite() || !std::isfinite(r.heading_change_rad) || !std::isfinite(correction))
+    return;
   out_early_.push_back(r);
 }
 
@@ -700,8 +729,13 @@ void StrideEstimator::end_interval(std::size_t onset) {
   const double span = seg_[m].s.t_s - t0;
   const double inv_span = span > 0.0 ? 1.0 / span : 0.0;
   const double inv_m = 1.0 / static_cast<double>(m);
+  // Across a time discontinuity ρ_k may leave [0, 1] (a time stamp far off): it is clamped,
+  // which keeps the interval's numbers finite. Other intervals are left as computed.
+  const bool clamp_rho = (seg_reasons_ & kTimeDiscontinuity) != 0;
   auto rho_of = [&](std::size_t k) {
-    return span > 0.0 ? (seg_[k].s.t_s - t0) * inv_span : static_cast<double>(k) * inv_m;
+    const double rho =
+        span > 0.0 ? (seg_[k].s.t_s - t0) * inv_span : static_cast<double>(k) * inv_m;
+    return clamp_rho ? std::clamp(rho, 0.0, 1.0) : rho;
   };
 
   // The measured tilt at the end: the foot-flat's samples so far, less its settling ones,
@@ -722,7 +756,7 @@ void StrideEstimator::end_interval(std::size_t onset) {
   for (std::size_t k = onset; k <= m; ++k) {
     const bool settled = k >= onset + settle_n_, track = k < j_end;
     if (track && k > onset)
-      track_r *= forget_factor(std::max(0.0, seg_[k].s.t_s - seg_[k - 1].s.t_s));
+      track_r *= forget_factor(step_s(seg_[k].s.t_s, seg_[k - 1].s.t_s));
     if (!settled)
       continue;
     // x_k is A(q_k)ᵀ f_k when the gain is 1 (the default), exactly.
@@ -763,7 +797,7 @@ void StrideEstimator::end_interval(std::size_t onset) {
       const Eigen::Vector3d& fk_r = xr_[k];
       const Eigen::Vector3d a = (s_.slerp ? rotate_to_ref(slerp_path.at(rho), fk_r) : fk_r) - g_r;
       if (k > 0) {
-        const double half_t = 0.5 * (bk.s.t_s - seg_[k - 1].s.t_s);
+        const double half_t = 0.5 * step_s(bk.s.t_s, seg_[k - 1].s.t_s);
         const Eigen::Vector3d v_prev = v;
         v += half_t * (a_prev + a);
         pv += half_t * (v_prev + v);
@@ -954,12 +988,12 @@ void StrideEstimator::track_stance(const ImuSample& s, bool use_accel) {
   if (s_.stance_alignment != StanceAlignment::kTracked)
     return;
   if (track_have_) {
-    const double dt = std::max(0.0, s.t_s - track_t_);
+    const double dt = step_s(s.t_s, track_t_);
     const Eigen::Vector3d w = 0.5 * (track_w_ + s.omega_b) - b_hat_;
     const Quaternion step = exp_rotation(w * dt);  // propagate(identity, w, dt)
     g_b_ = forget_factor(dt) * rotate_to_body(step, g_b_);
     if (s.t_s > track_q_t_) {
-      const double dq = s.t_s - std::max(track_t_, track_q_t_);
+      const double dq = step_s(s.t_s, std::max(track_t_, track_q_t_));
       // dq is dt once the samples are past the end of the last interval: the same step.
       track_q_ = dq == dt && dt > 0.0 ? track_q_ * step : propagate(track_q_, w, dq);
       if (++track_steps_ % kRenormalizeEvery == 0)

@@ -73,6 +73,7 @@ void put_counters(Json& j, const DeviceCounters& c, bool all) {
     return;
   j["saturated"] = c.saturated;
   j["non_finite"] = c.non_finite;
+  j["implausible"] = c.implausible;
   j["time_backwards"] = c.time_backwards;
   j["time_jumps"] = c.time_jumps;
   j["temp_out_of_range"] = c.temp_out_of_range;

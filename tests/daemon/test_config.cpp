@@ -831,7 +831,7 @@ TEST_F(ConfigTest, EstimatorSettingsRejectedByValidate) {
   expect_error("[estimator]\nmin_still_s = 0.04\nsettle_s = 0.05\n" + s, 3,
                {"estimator: settle_s must be >= 0 and shorter than min_still_s"});
   expect_error("[estimator]\nmin_swing_s = 3.0\n" + s, 2,
-               {"estimator: max_swing_s must be greater than min_swing_s"});
+               {"estimator: max_swing_s must be a number greater than min_swing_s"});
   expect_error("[estimator.gyro_detector]\nstill_threshold_dps = 50\n" + s, 1,
                {"estimator: gyro detector motion threshold must be >= the still threshold"});
   // A rule on the sensor's rate: reported under the sensor's rate_hz.

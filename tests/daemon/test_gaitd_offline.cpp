@@ -22,6 +22,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
+using ::testing::Not;
 using ::testing::StartsWith;
 
 using Result = gaitd::test::ToolResult;
@@ -620,6 +621,58 @@ TEST_F(BadSensorData, TimeGoingBackwardsOrJumpingInTheCsv) {
                        return !(counter >= k_bad_ && counter < k_bad_ + 20);
                      })),
                      "counter_gap,time_discontinuity", "time_jumps=1");
+  // One time stamp 100 s ahead: the jump to it and the step back from it.
+  expect_one_invalid(run_csv(edit_csv([&](unsigned counter, auto& f) {
+                       if (counter == k_bad_)
+                         f[0] = std::to_string(t_bad_ + 100.0);
+                       return true;
+                     })),
+                     "time_discontinuity", "time_backwards=1 time_jumps=1");
+}
+
+// A value no sensor gives (1e300 V out of the gyro): counted as implausible, the stride it
+// falls in invalid, and no number of any stride lost (it made the attitude NaN, every later
+// stride "valid" with null fields).
+TEST_F(BadSensorData, AValueNoSensorGivesInTheCsv) {
+  const Result r = run_csv(edit_csv([&](unsigned counter, auto& f) {
+    if (counter == k_bad_)
+      f[1] = "1e300";  // gyro_x
+    return true;
+  }));
+  expect_one_invalid(r, "bad_sample", "implausible=1");
+  EXPECT_THAT(r.out, Not(HasSubstr("null")));
+}
+
+// The sensor's clock restarts from zero in the middle of a swing: that stride is invalid,
+// and the later ones are the clean run's, in the new clock's time.
+TEST_F(BadSensorData, TheSensorClockRestartingInTheCsv) {
+  const Result r = run_csv(edit_csv([&](unsigned counter, auto& f) {
+    if (counter >= k_bad_)
+      f[0] = std::to_string(std::stod(f[0]) - t_bad_);
+    return true;
+  }));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("time_backwards=1")) << r.err;
+  EXPECT_THAT(r.err, Not(HasSubstr("time_jumps"))) << r.err;
+  const auto got = strides_of(r.out);
+  ASSERT_EQ(got.size(), clean_.size()) << r.out;
+  std::size_t invalid = 0, after = 0;
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    if (!got[i]["valid"].get<bool>()) {
+      ++invalid;
+      // Its times are from both clocks: its swing is negative, too short as well.
+      EXPECT_THAT(got[i]["reason"].get<std::string>(), HasSubstr("time_discontinuity"))
+          << got[i].dump();
+      continue;
+    }
+    const double t0 = clean_[i]["t_start_s"].get<double>();
+    const double shift = t0 > t_bad_ ? t_bad_ : 0.0;  // the new clock after the restart
+    after += shift > 0.0 ? 1 : 0;
+    EXPECT_NEAR(got[i]["t_start_s"].get<double>(), t0 - shift, 1e-5) << got[i].dump();
+    EXPECT_NEAR(got[i]["length_m"].get<double>(), clean_[i]["length_m"].get<double>(), 1e-3);
+  }
+  EXPECT_EQ(invalid, 1u) << r.out;
+  EXPECT_GE(after, 2u);
 }
 
 }  // namespace

@@ -454,6 +454,7 @@ TEST(StrideEstimator, TemperatureIndexedTableRemovesThermalError) {
 
 struct Fed {
   std::vector<StrideResult> strides;
+  std::vector<EarlyStride> early;
   EstimatorCounters counters;
 };
 
@@ -472,11 +473,53 @@ Fed feed_mutated(F mutate, EstimatorSettings es = {}) {
       continue;  // false: drop the sample
     const auto o = est.feed(s);
     out.strides.insert(out.strides.end(), o.strides.begin(), o.strides.end());
+    out.early.insert(out.early.end(), o.early.begin(), o.early.end());
   }
   const auto o = est.finish();
   out.strides.insert(out.strides.end(), o.strides.begin(), o.strides.end());
   out.counters = est.counters();
   return out;
+}
+
+// Every number of a stride (and of an early estimate) is finite: what a client is sent.
+bool all_finite(const StrideResult& s) {
+  return std::isfinite(s.t_start_s + s.t_heel_off_s + s.t_end_s + s.duration_s + s.stance_s +
+                       s.swing_s + s.length_m + s.heading_change_rad + s.max_clearance_m +
+                       s.speed_mps + s.slerp_correction_rad) &&
+         s.displacement_r.allFinite() && s.position_end_r.allFinite() &&
+         std::isfinite(s.attitude_end.q.q0) && s.attitude_end.q.e.allFinite() &&
+         s.attitude_end.euler_rad.allFinite();
+}
+bool all_finite(const EarlyStride& e) {
+  return std::isfinite(e.t_s + e.t_start_s + e.t_heel_off_s + e.t_end_s + e.duration_s +
+                       e.stance_s + e.swing_s + e.length_m + e.heading_change_rad + e.speed_mps +
+                       e.slerp_correction_rad) &&
+         e.displacement_r.allFinite();
+}
+
+// What one bad sample may cost: the strides it falls in (at most `spoiled`) are invalid for
+// `reason`, every other one is as without it, and every number of every stride and early
+// estimate is finite.
+void expect_spoils_at_most(const Fed& f, std::size_t spoiled, const std::string& reason,
+                           const std::string& what) {
+  const Fed clean = feed_mutated([](std::size_t, ImuSample&) { return true; });
+  std::size_t invalid = 0;
+  for (const StrideResult& s : f.strides) {
+    EXPECT_TRUE(all_finite(s)) << what << ": stride " << s.index;
+    if (s.valid()) {
+      EXPECT_NEAR(s.length_m, 1.10, 0.01) << what << ": stride " << s.index;
+    } else {
+      ++invalid;
+      EXPECT_NE(stride_reason_string(s.reasons).find(reason), std::string::npos)
+          << what << ": stride " << s.index << " " << stride_reason_string(s.reasons);
+    }
+  }
+  for (const EarlyStride& e : f.early)
+    EXPECT_TRUE(all_finite(e)) << what << ": early estimate " << e.index;
+  EXPECT_GE(invalid, 1u) << what;
+  EXPECT_LE(invalid, spoiled) << what;
+  EXPECT_GE(f.strides.size() + spoiled, clean.strides.size()) << what;
+  EXPECT_GE(f.early.size() + spoiled + 1, clean.early.size()) << what;
 }
 
 // The stride whose motion holds time t.
@@ -559,6 +602,75 @@ TEST(BadData, TimeGoingBackwardsOrJumping) {
   const StrideResult* g = stride_at(gap, t_bad);
   ASSERT_NE(g, nullptr);
   EXPECT_EQ(stride_reason_string(g->reasons), "time_discontinuity");
+}
+
+// A finite value no sensor could give (a corrupt field: 1e300 rad/s) is a bad sample like a
+// NaN: counted as implausible, replaced by the last good value, one stride invalid. Before,
+// 1e160 and more made the attitude NaN for the rest of the walk (and every later stride
+// "valid" with null fields), and 1e30 a garbage attitude.
+TEST(BadData, ImpossibleValuesAreBadSamples) {
+  const double t_bad = mid_swing_time();
+  struct C {
+    int channel;  // 0..2 ω, 3..5 f
+    double value;
+  };
+  for (const C c : {C{0, 1e300}, C{1, 1e30}, C{2, -5e3}, C{3, 1e200}, C{5, -2e4}, C{4, 1e160}}) {
+    const Fed f = feed_mutated([&](std::size_t, ImuSample& s) {
+      if (std::abs(s.t_s - t_bad) < 1e-6)
+        (c.channel < 3 ? s.omega_b : s.f_b)[c.channel % 3] = c.value;
+      return true;
+    });
+    const std::string what =
+        "channel " + std::to_string(c.channel) + " = " + std::to_string(c.value);
+    EXPECT_EQ(f.counters.implausible, 1u) << what;
+    EXPECT_EQ(f.counters.non_finite, 0u) << what;
+    const StrideResult* bad = stride_at(f, t_bad);
+    ASSERT_NE(bad, nullptr) << what;
+    EXPECT_EQ(stride_reason_string(bad->reasons), "bad_sample") << what;
+    expect_spoils_at_most(f, 1, "bad_sample", what);
+  }
+  // The largest real values are not flagged: 35 rad/s (2000 °/s) and 16 g.
+  const Fed big = feed_mutated([&](std::size_t, ImuSample& s) {
+    if (std::abs(s.t_s - t_bad) < 1e-6) {
+      s.omega_b.y() = 35.0;
+      s.f_b.x() = 16 * 9.81;
+    }
+    return true;
+  });
+  EXPECT_EQ(big.counters.implausible, 0u);
+}
+
+// One time stamp far off (forwards or backwards, by a little or by 1e300 s), or a clock that
+// restarts: the strides around it are invalid, the later ones are as without it. Before, a
+// forward glitch made every later sample "backwards" (each stride after it invalid), and a
+// stamp of 1e300 made every later number NaN.
+TEST(BadData, ATimeStampFarOffSpoilsOnlyTheStridesAroundIt) {
+  const double t_bad = mid_swing_time();
+  for (const double t : {t_bad + 100.0, t_bad + 1e10, 1e300, t_bad - 1e10, -1e300}) {
+    const Fed f = feed_mutated([&](std::size_t, ImuSample& s) {
+      if (std::abs(s.t_s - t_bad) < 1e-6)
+        s.t_s = t;
+      return true;
+    });
+    const std::string what = "time stamp " + std::to_string(t);
+    // Forwards: the jump, and the step back from it to the next sample. Backwards: the step
+    // back only (the next sample follows the ones before it).
+    EXPECT_EQ(f.counters.time_backwards + f.counters.time_jumps, t > t_bad ? 2u : 1u) << what;
+    expect_spoils_at_most(f, 2, "time_discontinuity", what);
+  }
+  // The sensor's clock restarts from zero in the middle of a swing: the strides after it keep
+  // the new clock's times.
+  const Fed restart = feed_mutated([&](std::size_t, ImuSample& s) {
+    if (s.t_s >= t_bad - 1e-6)
+      s.t_s -= t_bad;
+    return true;
+  });
+  EXPECT_EQ(restart.counters.time_backwards, 1u);
+  expect_spoils_at_most(restart, 2, "time_discontinuity", "clock restart");
+  const Fed clean = feed_mutated([](std::size_t, ImuSample&) { return true; });
+  ASSERT_FALSE(restart.strides.empty());
+  EXPECT_TRUE(restart.strides.back().valid());
+  EXPECT_NEAR(restart.strides.back().t_end_s, clean.strides.back().t_end_s - t_bad, 1e-9);
 }
 
 TEST(BadData, NeverStillGivesTooLongStridesWithBoundedWork) {

@@ -381,7 +381,7 @@ TEST(ClientWatch, ApplyWatch) {
 
 TEST(ClientEncode, VersionWatchErrorDroppedShutdown) {
   EXPECT_EQ(line(version("0.4.0")),
-            R"({"class":"VERSION","release":"0.4.0","proto_major":1,"proto_minor":3})"
+            R"({"class":"VERSION","release":"0.4.0","proto_major":1,"proto_minor":4})"
             "\n");
   WatchState w;
   EXPECT_EQ(
@@ -707,10 +707,10 @@ TEST(ClientEncode, Status) {
   const auto& e = p["devices"][0];
   EXPECT_EQ(e["device"], "left_foot");
   EXPECT_EQ(e["state"], "streaming");
-  for (const char* k :
-       {"frames", "samples", "decode_errors", "drops", "bus_errors", "counter_gaps", "reopens",
-        "strides", "invalid_strides", "saturated", "non_finite", "time_backwards", "time_jumps",
-        "temp_out_of_range", "temp_unknown", "missing_channel", "too_long", "ignored_motions"})
+  for (const char* k : {"frames", "samples", "decode_errors", "drops", "bus_errors", "counter_gaps",
+                        "reopens", "strides", "invalid_strides", "saturated", "non_finite",
+                        "implausible", "time_backwards", "time_jumps", "temp_out_of_range",
+                        "temp_unknown", "missing_channel", "too_long", "ignored_motions"})
     EXPECT_TRUE(e[k].is_number_unsigned()) << k;
   EXPECT_EQ(e["ignored_motions"], 3);
   EXPECT_EQ(e["temp_c"], 24.5);

@@ -18,6 +18,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cstdint>
 #include <limits>
 #include <span>
@@ -148,6 +149,7 @@ struct EstimatorCounters {
   std::uint64_t temp_out_of_range = 0;
   std::uint64_t temp_unknown = 0;
   std::uint64_t non_finite = 0;
+  std::uint64_t implausible = 0;  // samples with a channel beyond kMaxPlausible* (types.hpp)
   std::uint64_t time_backwards = 0;
   std::uint64_t time_jumps = 0;
   std::uint64_t missing_channel = 0;
@@ -242,6 +244,11 @@ class StrideEstimator {
     Quaternion q;  // propagated attitude q_k (eq. 3)
   };
 
+  // A time step for the integrations, t1 - t0 (s) within [0, max_swing_s]: a sample whose
+  // time went backwards is a zero-length step, and a gap longer than a motion may last is
+  // integrated as max_swing_s. Either makes the stride invalid (time_discontinuity); the
+  // bound keeps what is integrated across a corrupt time stamp finite.
+  double step_s(double t1, double t0) const { return std::clamp(t1 - t0, 0.0, s_.max_swing_s); }
   void process(const ImuSample& sample, bool still);
   void check_sample(ImuSample& s);
   void on_still_in_stance(const ImuSample& s, std::uint64_t index);
@@ -289,6 +296,8 @@ class StrideEstimator {
   // Sample checks.
   bool have_prev_ = false;
   double prev_t_ = 0.0;
+  double back_t_ = 0.0;        // the time of the last sample that went backwards, s
+  bool back_pending_ = false;  // that sample was the previous one
   Eigen::Vector3d last_good_omega_{0, 0, 0};
   Eigen::Vector3d last_good_f_{0, 0, 0};
   std::uint64_t next_index_ = 0;

@@ -39,7 +39,14 @@ enum SampleFlag : std::uint32_t {
   kTimeBackwards = 1u << 5,   // time stamp earlier than the previous sample's
   kTimeJump = 1u << 6,        // gap to the previous sample longer than the allowed maximum
   kMissingChannel = 1u << 7,  // gyro without accelerometer (or the reverse) for this sample
+  kImplausible = 1u << 8,     // a finite channel beyond any sensor's range (below)
 };
+
+// Beyond these no foot-mounted IMU measures (the widest gyroscopes reach about 350 rad/s,
+// the widest accelerometers about 400 g): a channel whose magnitude exceeds them is a
+// corrupt value, not a measurement, and is treated as a bad sample (kImplausible).
+inline constexpr double kMaxPlausibleRateRadps = 1e3;  // rad/s, about 57,000 °/s
+inline constexpr double kMaxPlausibleForceMps2 = 1e4;  // m/s², about 1,000 g
 
 // A sample as the sensor delivered it, before calibration.
 struct RawSample {
@@ -76,7 +83,7 @@ enum StrideReason : std::uint32_t {
   kSensorSaturated = 1u << 2,
   kSampleCounterGap = 1u << 3,
   kTemperatureOutOfRange = 1u << 4,
-  kBadSample = 1u << 5,          // NaN / infinity, or a missing channel
+  kBadSample = 1u << 5,          // NaN / infinity, an implausible value, or a missing channel
   kTimeDiscontinuity = 1u << 6,  // time went backwards or jumped
   kTemperatureUnknown = 1u << 7,
 };

@@ -28,7 +28,7 @@ using Json = nlohmann::ordered_json;
 inline constexpr int kProtoMajor = 1;
 // 1.1: DROPPED "att"; idle clients closed. 1.2: DEVICE and STATUS "cal_source", "cal_warning"
 // (and DEVICE "cal_points", the calibration file's ranges; STATUS "calibration").
-inline constexpr int kProtoMinor = 3;
+inline constexpr int kProtoMinor = 4;
 inline constexpr std::size_t kMaxRequestBytes = 4096;  // one request line, without "\n"
 inline constexpr std::uint64_t kDefaultStridesLimit = 100;
 inline constexpr std::uint64_t kMaxStridesLimit = 1000;
@@ -125,8 +125,9 @@ std::string_view to_string(DeviceState state);  // "streaming", "stale", ...
 struct DeviceCounters {
   std::uint64_t frames = 0, samples = 0, decode_errors = 0, drops = 0, bus_errors = 0,
                 counter_gaps = 0, reopens = 0, strides = 0, invalid_strides = 0, saturated = 0,
-                non_finite = 0, time_backwards = 0, time_jumps = 0, temp_out_of_range = 0,
-                temp_unknown = 0, missing_channel = 0, too_long = 0, ignored_motions = 0;
+                non_finite = 0, implausible = 0, time_backwards = 0, time_jumps = 0,
+                temp_out_of_range = 0, temp_unknown = 0, missing_channel = 0, too_long = 0,
+                ignored_motions = 0;
 };
 
 struct DeviceInfo {
