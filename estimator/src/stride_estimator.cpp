@@ -186,8 +186,6 @@ StrideEstimator::Output StrideEstimator::finish() {
   return {out_strides_, out_traj_, out_early_};
 }
 
-// Counts the sample's conditions and makes it safe to integrate: a non-finite channel is
-// replaced by the last good value, and the time checks add kTimeBackwards / kTimeJump.
 namespace {
 
 // Every component within ±max_abs, and so finite: a NaN fails the comparison.
@@ -197,6 +195,9 @@ bool within(const Eigen::Vector3d& x, double max_abs) {
 
 }  // namespace
 
+// Counts the sample's conditions and makes it safe to integrate: a channel that is not
+// finite, or beyond the plausible range (kImplausible), is replaced by the last good value,
+// and the time checks add kTimeBackwards / kTimeJump.
 void StrideEstimator::check_sample(ImuSample& s) {
   ++counters_.samples;
   const bool w_ok = within(s.omega_b, kMaxPlausibleRateRadps);
