@@ -235,8 +235,9 @@ TEST(ShoeDetector, LabelWithoutTheStatisticIsTheStatisticsLabel) {
                                       return gt / static_cast<double>(w);
                                     }())
                                  : shoe_statistic(win, s, Eigen::Vector3d::Zero());
-      if (zero_mean)
+      if (zero_mean) {
         EXPECT_EQ(v.still, sigma_a > 10.0) << k;  // g²/σ_a² is 96 or 0.24 against γ = 1
+      }
       if (std::abs(t - s.gamma) < 1e-9)
         continue;  // within rounding of γ: either label
       EXPECT_EQ(v.still, t < s.gamma) << "sample " << k << ", T_k " << t;
