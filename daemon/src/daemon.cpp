@@ -100,6 +100,7 @@ Daemon::Daemon(boost::asio::io_context& io, DaemonOptions options, Config config
       options_(std::move(options)),
       config_(std::move(config)),
       notifier_(io),
+      store_lock_(config_.store_path),
       store_(config_.store_path),
       writer_(std::make_unique<StoreWriter>(io, config_.store_path)),
       signals_(io, SIGINT, SIGTERM, SIGHUP),

@@ -114,7 +114,8 @@ class Daemon {
   DaemonOptions options_;
   Config config_;
   Notifier notifier_;
-  Store store_;  // reads, sessions; the strides are written by writer_
+  StoreLock store_lock_;  // taken before the store is opened: one gaitd per store
+  Store store_;           // reads, sessions; the strides are written by writer_
   std::unique_ptr<StoreWriter> writer_;
   std::unique_ptr<ClientServer> server_;
   std::int64_t session_ = 0;

@@ -1,9 +1,14 @@
 #include "store.hpp"
 
+#include <fcntl.h>
 #include <sqlite3.h>
+#include <sys/file.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <system_error>
 #include <utility>
@@ -262,16 +267,26 @@ StoredStride Store::Impl::read_stride(const Use& u) {
   return s;
 }
 
+namespace {
+
+// SQLite says only "unable to open database file" for a missing directory: "directory D does
+// not exist", or empty when it does.
+std::string missing_directory(const std::filesystem::path& db) {
+  const std::filesystem::path dir = db.parent_path().empty() ? "." : db.parent_path();
+  std::error_code ec;
+  if (std::filesystem::is_directory(dir, ec))
+    return {};
+  return "directory " + dir.string() + " does not exist" +
+         (ec && ec != std::errc::no_such_file_or_directory ? " (" + ec.message() + ")" : "");
+}
+
+}  // namespace
+
 Store::Store(const std::filesystem::path& db) : path_(db), impl_(std::make_unique<Impl>()) {
   Impl& m = *impl_;
   m.path = db.string();
-
-  // SQLite says only "unable to open database file" for a missing directory.
-  const std::filesystem::path dir = db.parent_path().empty() ? "." : db.parent_path();
-  std::error_code ec;
-  if (!std::filesystem::is_directory(dir, ec))
-    m.fail("directory " + dir.string() + " does not exist" +
-           (ec && ec != std::errc::no_such_file_or_directory ? " (" + ec.message() + ")" : ""));
+  if (const std::string missing = missing_directory(db); !missing.empty())
+    m.fail(missing);
 
   sqlite3* raw = nullptr;
   const int rc =
@@ -467,6 +482,44 @@ std::string Store::integrity_check() const {
     out += u.text(0);
   }
   return out;
+}
+
+StoreLock::StoreLock(const std::filesystem::path& db) : path_(db.string() + ".lock") {
+  const std::string head = "store " + db.string() + ": ";
+  if (const std::string missing = missing_directory(db); !missing.empty())
+    throw StoreError(head + missing);
+  fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC | O_NOFOLLOW, 0640);
+  if (fd_ < 0)
+    throw StoreError(head + "cannot open the lock file " + path_ + ": " + std::strerror(errno));
+  if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+    const int err = errno;
+    char buf[32] = {};
+    const ssize_t n = ::pread(fd_, buf, sizeof(buf) - 1, 0);
+    std::string owner(buf, n > 0 ? static_cast<std::size_t>(n) : 0);
+    owner.erase(std::find_if(owner.begin(), owner.end(), [](char c) { return c < '0' || c > '9'; }),
+                owner.end());
+    ::close(fd_);
+    fd_ = -1;
+    if (err == EWOULDBLOCK) {
+      throw StoreError(head + "in use by another gaitd (" +
+                       (owner.empty() ? std::string() : "pid " + owner + ", ") + "which holds " +
+                       path_ + ")");
+    }
+    throw StoreError(head + "cannot lock " + path_ + ": " + std::strerror(err));
+  }
+  const std::string pid = std::to_string(::getpid()) + "\n";
+  if (::ftruncate(fd_, 0) != 0 ||
+      ::pwrite(fd_, pid.data(), pid.size(), 0) != static_cast<ssize_t>(pid.size())) {
+    const int err = errno;
+    ::close(fd_);
+    fd_ = -1;
+    throw StoreError(head + "cannot write " + path_ + ": " + std::strerror(err));
+  }
+}
+
+StoreLock::~StoreLock() {
+  if (fd_ >= 0)
+    ::close(fd_);
 }
 
 }  // namespace gaitd::daemon

@@ -113,4 +113,25 @@ class Store {
   std::unique_ptr<Impl> impl_;
 };
 
+// The store's owner: an exclusive lock (flock(2)) on <db>.lock, held while it lives, so
+// that a second gaitd on the same store stops at once with a message naming the first one's
+// pid, instead of colliding with its stride indices (and marking its running session
+// unclean). The daemon takes it before it opens the store. Readers (gaitctl, the sqlite3
+// shell, a Store of a test) do not take it. The file holds the owner's pid; it is left in
+// place when the lock is released (removing it would race with the next owner).
+class StoreLock {
+ public:
+  // Throws StoreError: "store DB: in use by another gaitd (pid N, which holds DB.lock)", or
+  // the directory or the lock file cannot be opened.
+  explicit StoreLock(const std::filesystem::path& db);
+  ~StoreLock();
+  StoreLock(const StoreLock&) = delete;
+  StoreLock& operator=(const StoreLock&) = delete;
+  const std::string& path() const { return path_; }  // the lock file
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
+
 }  // namespace gaitd::daemon

@@ -2,7 +2,7 @@
 # gaitctl against it.
 gaitd_add_test(test_gaitd
   SOURCES test_gaitd.cpp
-  LIBS gaitd::config gaitd::drivers gaitd::estimator nlohmann_json::nlohmann_json
+  LIBS gaitd::config gaitd::drivers gaitd::estimator gaitd::store nlohmann_json::nlohmann_json
   LABELS daemon)
 add_dependencies(test_gaitd gaitd gaitctl gaitd-offline gaitd-sim)
 target_compile_definitions(test_gaitd PRIVATE

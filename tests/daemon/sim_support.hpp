@@ -81,6 +81,7 @@ class Child {
     if (pid_ > 0)
       kill(pid_, sig);
   }
+  pid_t pid() const { return pid_; }  // -1 once waited for
 
  private:
   pid_t pid_ = -1;

@@ -17,6 +17,7 @@
 #include "config.hpp"
 #include "gaitd/estimator/simulation.hpp"
 #include "gaitd_client.hpp"
+#include "store.hpp"
 
 namespace gaitd::testing {
 namespace {
@@ -293,6 +294,38 @@ TEST(Gaitd, RestartKeepsTheStrideHistory) {
   ASSERT_TRUE(s);
   EXPECT_EQ((*s)["index"].get<int>(), last_index + 1);
   EXPECT_NE((*s)["session"], first[0]["session"]);
+}
+
+// A second gaitd on the same store stops at once, naming the first one's pid; the first
+// serves on, and its session is not marked unclean.
+TEST(Gaitd, ASecondGaitdOnTheSameStoreStops) {
+  TempDir dir;
+  GaitdChild first(dir, daemon_section(dir) + sim_sensor({"left_foot", 0.0}));
+  Client c(dir / "gaitd.sock");
+  ASSERT_TRUE(c.next("VERSION"));
+  const pid_t owner = first.child().pid();
+  TempDir other;  // its own socket, the first one's store
+  const std::string cfg = "[daemon]\nsocket = \"" + other / "gaitd.sock" + "\"\nstore = \"" +
+                          dir / "gaitd.db" + "\"\nlog_level = \"info\"\n" +
+                          sim_sensor({"left_foot", 0.0});
+  GaitdChild second(other, cfg);
+  for (int i = 0; i < 100 && second.child().running(); ++i)  // up to 10 s
+    std::this_thread::sleep_for(100ms);
+  ASSERT_FALSE(second.child().running()) << "the second gaitd runs: " << second.log();
+  EXPECT_EQ(second.child().wait(), 1);
+  EXPECT_NE(
+      second.log().find("store " + dir / "gaitd.db" + ": in use by another gaitd (pid " +
+                        std::to_string(owner) + ", which holds " + dir / "gaitd.db" + ".lock)"),
+      std::string::npos)
+      << second.log();
+  c.send("?WATCH={\"enable\":true};\n");
+  EXPECT_TRUE(c.next("STRIDE", 15s));
+  first.child().signal(SIGTERM);
+  EXPECT_EQ(first.child().wait(), 0);
+  // One session, the first one's, ended cleanly: the second never got as far as its own.
+  const auto sessions = gaitd::daemon::Store(dir / "gaitd.db").sessions();
+  ASSERT_EQ(sessions.size(), 1u);
+  EXPECT_EQ(sessions[0].end_state, "clean");
 }
 
 // A client that asks for everything and never reads loses lines (counted), is disconnected

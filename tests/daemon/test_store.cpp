@@ -93,6 +93,34 @@ class StoreTest : public ::testing::Test {
   fs::path db_;
 };
 
+// One owner at a time (the daemon's StoreLock); readers do not need it; it is free again
+// once released; a missing directory is named.
+TEST_F(StoreTest, StoreLockAdmitsOneOwnerAtATime) {
+  {
+    StoreLock a(db_);
+    EXPECT_EQ(a.path(), db_.string() + ".lock");
+    try {
+      StoreLock b(db_);
+      ADD_FAILURE() << "a second lock was granted";
+    } catch (const StoreError& e) {
+      EXPECT_EQ(std::string(e.what()), "store " + db_.string() + ": in use by another gaitd (pid " +
+                                           std::to_string(::getpid()) + ", which holds " +
+                                           db_.string() + ".lock)");
+    }
+    Store reader(db_);
+    EXPECT_EQ(reader.stride_count(), 0u);
+  }
+  StoreLock again(db_);
+  const fs::path nowhere = dir_ / "missing" / "gaitd.db";
+  try {
+    StoreLock c(nowhere);
+    ADD_FAILURE() << "a lock in a missing directory";
+  } catch (const StoreError& e) {
+    EXPECT_EQ(std::string(e.what()), "store " + nowhere.string() + ": directory " +
+                                         (dir_ / "missing").string() + " does not exist");
+  }
+}
+
 TEST_F(StoreTest, CreateAndReopenKeepsHistory) {
   {
     Store s(db_);
