@@ -260,7 +260,14 @@ TEST_F(GaitdOffline, UsageErrors) {
       {"--input " + quoted(csv) + " --sim-rate 100", "--sim-rate needs --simulate"},
       {"--input " + quoted(csv) + " --gyro-unit furlong/s", "--gyro-unit"},
       {"--simulate --cycles 3", "--cycles"},
-      {"--simulate --min-swing 3", "estimator settings: "},
+      {"--simulate --min-swing 3",
+       "estimator settings: --max-swing must be a number greater "
+       "than --min-swing"},
+      {"--simulate --early-still 5",
+       "estimator settings: --early-still must be 0 (none) or in [--min-still, 1] s"},
+      {"--simulate --max-gap 0.001",
+       "estimator settings: --max-gap is shorter than one sample "
+       "period at rate_hz"},
       {"--simulate --sim-calibration-temps 25,25", "--sim-calibration-temps"},
       {"--simulate --strides - --trajectory -", "only one output can go to stdout"},
       {"--simulate --no-such-option", "no-such-option"},
