@@ -203,9 +203,10 @@ void StrideEstimator::check_sample(ImuSample& s) {
   const bool w_ok = within(s.omega_b, kMaxPlausibleRateRadps);
   const bool f_ok = within(s.f_b, kMaxPlausibleForceMps2);
   if (!w_ok || !f_ok || !std::isfinite(s.t_s)) {
-    if (!std::isfinite(s.t_s) || !s.omega_b.allFinite() || !s.f_b.allFinite())
+    const bool w_finite = s.omega_b.allFinite(), f_finite = s.f_b.allFinite();
+    if (!std::isfinite(s.t_s) || !w_finite || !f_finite)
       s.flags |= kNonFinite;
-    if ((!w_ok && s.omega_b.allFinite()) || (!f_ok && s.f_b.allFinite()))
+    if ((!w_ok && w_finite) || (!f_ok && f_finite))
       s.flags |= kImplausible;
   }
   if (!std::isfinite(s.t_s))
