@@ -4,6 +4,8 @@
 #include <array>
 #include <charconv>
 #include <cmath>
+#include <cstring>
+#include <exception>
 #include <limits>
 #include <utility>
 
@@ -95,20 +97,77 @@ void CsvSampleReader::fail(const std::string& message) const {
   throw proto::InputError(source_, line_no_, message);
 }
 
+// Appends what the stream has buffered (or, when it has nothing buffered, the next byte,
+// which waits for the input as std::getline would) to buf_[0, end_), after moving the unread
+// part to the front.
+bool CsvSampleReader::fill() {
+  if (eof_)
+    return false;
+  if (pos_ > 0) {
+    std::copy(buf_.begin() + static_cast<std::ptrdiff_t>(pos_),
+              buf_.begin() + static_cast<std::ptrdiff_t>(end_), buf_.begin());
+    end_ -= pos_;
+    pos_ = 0;
+  }
+  if (buf_.size() - end_ < 4096)
+    buf_.resize(std::max<std::size_t>(2 * buf_.size(), 64 * 1024));
+  std::streambuf* const sb = in_.rdbuf();
+  try {
+    const std::streamsize room = static_cast<std::streamsize>(buf_.size() - end_);
+    const std::streamsize avail = sb == nullptr ? -1 : sb->in_avail();
+    if (avail > 0) {
+      end_ += static_cast<std::size_t>(sb->sgetn(buf_.data() + end_, std::min(avail, room)));
+      return true;
+    }
+    const int c = sb == nullptr ? std::char_traits<char>::eof() : sb->sbumpc();
+    if (std::char_traits<char>::eq_int_type(c, std::char_traits<char>::eof())) {
+      eof_ = true;
+      return false;
+    }
+    buf_[end_++] = std::char_traits<char>::to_char_type(c);
+    return true;
+  } catch (const std::exception&) {  // the stream buffer's read failed
+    ++line_no_;
+    fail("read error");
+  }
+}
+
+// As std::getline: the text up to the next '\n' (not included), or the rest of the input
+// when it does not end in one.
+bool CsvSampleReader::read_line() {
+  std::size_t searched = pos_;
+  for (;;) {
+    const void* nl = std::memchr(buf_.data() + searched, '\n', end_ - searched);
+    if (nl != nullptr) {
+      const std::size_t at = static_cast<std::size_t>(static_cast<const char*>(nl) - buf_.data());
+      line_ = std::string_view(buf_.data() + pos_, at - pos_);
+      pos_ = at + 1;
+      return true;
+    }
+    const std::size_t done = end_ - pos_;  // searched already, and kept by fill()
+    if (!fill()) {
+      if (pos_ == end_)
+        return false;
+      line_ = std::string_view(buf_.data() + pos_, end_ - pos_);
+      pos_ = end_;
+      return true;
+    }
+    searched = pos_ + done;
+  }
+}
+
 bool CsvSampleReader::read_content_line() {
-  while (std::getline(in_, line_)) {
+  while (read_line()) {
     ++line_no_;
     if (!line_.empty() && line_.back() == '\r')
-      line_.pop_back();
-    if (line_no_ == 1 && line_.rfind("\xEF\xBB\xBF", 0) == 0)
-      line_.erase(0, 3);  // UTF-8 BOM
+      line_.remove_suffix(1);
+    if (line_no_ == 1 && line_.substr(0, 3) == "\xEF\xBB\xBF")
+      line_.remove_prefix(3);  // UTF-8 BOM
     const std::size_t first = line_.find_first_not_of(kBlanks);
     if (first == std::string::npos || line_[first] == '#')
       continue;
     return true;
   }
-  if (in_.bad())
-    fail("read error");
   return false;
 }
 
@@ -200,6 +259,149 @@ std::uint32_t CsvSampleReader::parse_counter(std::string_view field, std::size_t
   return static_cast<std::uint32_t>(n);
 }
 
+namespace {
+
+bool is_blank(char c) {
+  return c == ' ' || c == '\t';
+}
+
+// 10^k, k = 0 ... 22: every one exact in a double.
+constexpr std::array<double, 23> kExactPow10 = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                                1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                                1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+
+// A decimal number [-]digits[.digits][(e|E)[+|-]digits] whose digits, as an integer m, are
+// at most 2^53 and whose power of ten e is within ±22: m and 10^|e| are exact doubles, so
+// the one product or quotient m·10^e is the correctly rounded value, as std::from_chars
+// gives it (Clinger 1990). Anything else returns false (std::from_chars decides).
+bool parse_simple_decimal(const char* p, const char* end, double& out) {
+  const bool negative = p != end && *p == '-';
+  if (negative)
+    ++p;
+  std::uint64_t m = 0;
+  int exp10 = 0;
+  bool digits = false;
+  for (; p != end && static_cast<unsigned char>(*p - '0') < 10; ++p) {
+    if (m >= 100000000000000000ULL)  // 10^17: m stays far from overflowing
+      return false;
+    m = m * 10 + static_cast<unsigned>(*p - '0');
+    digits = true;
+  }
+  if (p != end && *p == '.') {
+    for (++p; p != end && static_cast<unsigned char>(*p - '0') < 10; ++p) {
+      if (m >= 100000000000000000ULL)
+        return false;
+      m = m * 10 + static_cast<unsigned>(*p - '0');
+      --exp10;
+      digits = true;
+    }
+  }
+  if (!digits)
+    return false;
+  if (p != end && (*p == 'e' || *p == 'E')) {
+    ++p;
+    const bool negative_exp = p != end && *p == '-';
+    if (p != end && (*p == '-' || *p == '+'))
+      ++p;
+    int e = 0;
+    bool exp_digits = false;
+    for (; p != end && static_cast<unsigned char>(*p - '0') < 10; ++p) {
+      if (e > 1000)
+        return false;
+      e = e * 10 + (*p - '0');
+      exp_digits = true;
+    }
+    if (!exp_digits)
+      return false;
+    exp10 += negative_exp ? -e : e;
+  }
+  if (p != end || m > (std::uint64_t{1} << 53) || exp10 < -22 || exp10 > 22)
+    return false;
+  const double x = static_cast<double>(m);
+  const double v = exp10 < 0 ? x / kExactPow10[static_cast<std::size_t>(-exp10)]
+                             : x * kExactPow10[static_cast<std::size_t>(exp10)];
+  out = negative ? -v : v;
+  return true;
+}
+
+// A field's number as parse_number() reads it, or false where parse_number() would fail.
+bool fast_number(const char* p, const char* end, double& out) {
+  while (p != end && is_blank(*p))
+    ++p;
+  while (end != p && is_blank(end[-1]))
+    --end;
+  if (p != end && *p == '+')
+    ++p;
+  if (p == end)
+    return false;
+  if (parse_simple_decimal(p, end, out))
+    return true;
+  const auto r = std::from_chars(p, end, out);
+  return r.ec == std::errc() && r.ptr == end;
+}
+
+}  // namespace
+
+double* CsvSampleReader::value_of(est::RawSample& out, Role role) {
+  switch (role) {
+    case Role::kTime:
+      return &out.t_s;
+    case Role::kGx:
+      return &out.gyro.x();
+    case Role::kGy:
+      return &out.gyro.y();
+    case Role::kGz:
+      return &out.gyro.z();
+    case Role::kAx:
+      return &out.accel.x();
+    case Role::kAy:
+      return &out.accel.y();
+    case Role::kAz:
+      return &out.accel.z();
+    case Role::kTemp:
+      return &out.temp_c;
+    case Role::kIgnore:
+    case Role::kCounter:
+      break;
+  }
+  return nullptr;
+}
+
+bool CsvSampleReader::parse_fields_fast(est::RawSample& out) const {
+  const char* p = line_.data();
+  const char* const end = p + line_.size();
+  const std::size_t n = roles_.size();
+  for (std::size_t i = 0; i < n; ++i) {
+    const char* q = p;
+    while (q != end && *q != ',')
+      ++q;
+    if ((q == end) != (i + 1 == n))
+      return false;  // too few fields, or more than the header's
+    const Role role = roles_[i];
+    if (role == Role::kCounter) {
+      const char* a = p;
+      const char* b = q;
+      while (a != b && is_blank(*a))
+        ++a;
+      while (b != a && is_blank(b[-1]))
+        --b;
+      std::uint64_t c = 0;
+      const auto r = std::from_chars(a, b, c);
+      if (a == b || r.ec != std::errc() || r.ptr != b ||
+          c > std::numeric_limits<std::uint32_t>::max())
+        return false;
+      out.counter = static_cast<std::uint32_t>(c);
+    } else if (role != Role::kIgnore) {
+      double x = 0.0;
+      if (!fast_number(p, q, x) || (role == Role::kTime && !std::isfinite(x)))
+        return false;
+      *value_of(out, role) = x;
+    }
+    p = q == end ? q : q + 1;
+  }
+  return true;
+}
+
 void CsvSampleReader::parse_fields(est::RawSample& out) {
   std::string_view rest(line_);
   for (std::size_t i = 0; i < roles_.size(); ++i) {
@@ -243,14 +445,17 @@ void CsvSampleReader::parse_fields(est::RawSample& out) {
 bool CsvSampleReader::next(est::RawSample& out) {
   if (!read_content_line())
     return false;
-  const std::size_t n_fields =
-      1 + static_cast<std::size_t>(std::count(line_.begin(), line_.end(), ','));
-  if (n_fields != roles_.size()) {
-    fail("expected " + std::to_string(roles_.size()) + " fields as in the header, found " +
-         std::to_string(n_fields));
-  }
   out = est::RawSample{};
-  parse_fields(out);
+  if (!parse_fields_fast(out)) {
+    const std::size_t n_fields =
+        1 + static_cast<std::size_t>(std::count(line_.begin(), line_.end(), ','));
+    if (n_fields != roles_.size()) {
+      fail("expected " + std::to_string(roles_.size()) + " fields as in the header, found " +
+           std::to_string(n_fields));
+    }
+    out = est::RawSample{};
+    parse_fields(out);
+  }
   if (!uses_time_column())
     out.t_s = static_cast<double>(samples_) / settings_.fixed_rate_hz;
   out.has_temp = has_temp();

@@ -3,9 +3,14 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <charconv>
 #include <cmath>
+#include <cstring>
+#include <ios>
 #include <limits>
+#include <random>
 #include <sstream>
+#include <streambuf>
 #include <string>
 #include <vector>
 
@@ -220,6 +225,226 @@ TEST(CsvSampleReader, StreamsLineByLine) {
     ASSERT_EQ(r.line_number(), n + 1);
   }
   EXPECT_EQ(n, 20000u);
+}
+
+// A stream buffer that hands out its text in pieces of the given sizes (cycled), like a pipe
+// or a terminal: in_avail() tells only what the current piece holds. With fail_at, reading
+// past that many bytes throws, as std::filebuf does when read() fails.
+class PiecesBuf : public std::streambuf {
+ public:
+  PiecesBuf(std::string text, std::vector<std::size_t> pieces,
+            std::size_t fail_at = std::string::npos)
+      : text_(std::move(text)), pieces_(std::move(pieces)), fail_at_(fail_at) {}
+
+ protected:
+  int_type underflow() override {
+    if (pos_ >= text_.size())
+      return traits_type::eof();
+    if (pos_ >= fail_at_)
+      throw std::ios_base::failure("read failed");
+    std::size_t n = std::min(pieces_[next_++ % pieces_.size()], text_.size() - pos_);
+    if (fail_at_ != std::string::npos)
+      n = std::min(n, fail_at_ - pos_);
+    char* b = text_.data() + pos_;
+    setg(b, b, b + n);
+    pos_ += n;
+    return traits_type::to_int_type(*b);
+  }
+
+ private:
+  std::string text_;
+  std::vector<std::size_t> pieces_;
+  std::size_t fail_at_;
+  std::size_t pos_ = 0, next_ = 0;
+};
+
+struct Read {
+  std::vector<est::RawSample> samples;
+  std::vector<std::size_t> lines;
+};
+
+Read read_pieces(const std::string& text, std::vector<std::size_t> pieces) {
+  PiecesBuf buf(text, std::move(pieces));
+  std::istream in(&buf);
+  CsvSampleReader r(in, "walk.csv");
+  Read out;
+  est::RawSample x;
+  while (r.next(x)) {
+    out.samples.push_back(x);
+    out.lines.push_back(r.line_number());
+  }
+  return out;
+}
+
+void expect_same(const Read& a, const Read& b) {
+  ASSERT_EQ(a.samples.size(), b.samples.size());
+  EXPECT_EQ(a.lines, b.lines);
+  for (std::size_t k = 0; k < a.samples.size(); ++k) {
+    EXPECT_EQ(a.samples[k].t_s, b.samples[k].t_s) << k;
+    EXPECT_EQ(a.samples[k].gyro, b.samples[k].gyro) << k;
+    EXPECT_EQ(a.samples[k].accel, b.samples[k].accel) << k;
+    EXPECT_EQ(a.samples[k].counter, b.samples[k].counter) << k;
+  }
+}
+
+// The reader takes what the stream has, in blocks: lines that cross a block, lines longer than
+// a block (a 300 kB comment, a 200 kB ignored field), CRLF split between two reads and a last
+// line without a newline all come out as with a stream that gives one byte at a time.
+TEST(CsvSampleReader, ReadsTheSameLinesWhateverPiecesTheInputComesIn) {
+  std::ostringstream text;
+  text << "\xEF\xBB\xBF# a "
+          "comment\r\ntime_s,gyro_x,gyro_y,gyro_z,note,acc_x,acc_y,acc_z,counter\r\n";
+  for (int k = 0; k < 6000; ++k) {
+    if (k == 1000)
+      text << "# " << std::string(300000, 'c') << "\n";
+    if (k % 997 == 0)
+      text << "   \t\r\n";
+    text << k * 0.005 << "," << 0.001 * k << ",-2.5e-3, +7 ,";
+    text << (k == 2000 ? std::string(200000, 'n') : std::string("x")) << ",0.1,9.81," << -0.25 * k
+         << "," << k << (k % 3 == 0 ? "\r\n" : "\n");
+  }
+  text << "30.0,1,2,3,last,4,5,6,6000";  // no newline at the end
+  const Read one = read_pieces(text.str(), {1});
+  ASSERT_EQ(one.samples.size(), 6001u);
+  EXPECT_EQ(one.samples[6000].counter, 6000u);
+  EXPECT_EQ(one.samples[2].gyro.z(), 7.0);
+  EXPECT_EQ(one.samples[2].gyro.y(), -2.5e-3);
+  expect_same(one, read_pieces(text.str(), {4096}));
+  expect_same(one, read_pieces(text.str(), {65536}));
+  expect_same(one, read_pieces(text.str(), {1000000}));
+  expect_same(one, read_pieces(text.str(), {3, 70001, 1, 65535, 2, 131072, 17}));
+  std::istringstream in(text.str());
+  CsvSampleReader r(in, "walk.csv");
+  Read ss;
+  est::RawSample x;
+  while (r.next(x)) {
+    ss.samples.push_back(x);
+    ss.lines.push_back(r.line_number());
+  }
+  expect_same(one, ss);
+}
+
+TEST(CsvSampleReader, AReadErrorIsAnInputErrorAtTheLineItStopsIn) {
+  const std::string text = kHeader + "0,1,2,3,4,5,6\n0.005,1,2,3,4,5,6\n0.01,1,2,3,4,5,6\n";
+  PiecesBuf buf(text, {7}, kHeader.size() + 20);
+  std::istream in(&buf);
+  CsvSampleReader r(in, "walk.csv");
+  est::RawSample x;
+  ASSERT_TRUE(r.next(x));
+  try {
+    r.next(x);
+    ADD_FAILURE() << "no error";
+  } catch (const proto::InputError& e) {
+    EXPECT_STREQ(e.what(), "walk.csv:3: read error");
+  }
+}
+
+// Numbers are read as std::from_chars reads them (after the blanks around them and a leading
+// '+'), to the bit, and what it does not take is an error: 120,000 random fields in the forms
+// a logger writes and in forms it does not (many digits, exponents, signs, blanks, inf and
+// nan, hexadecimal, stray characters).
+TEST(CsvSampleReader, NumbersAreReadExactlyAsFromCharsReadsThem) {
+  std::mt19937_64 rng(20261218);
+  const auto pick = [&](std::size_t n) { return static_cast<std::size_t>(rng() % n); };
+  const auto digits = [&](std::size_t n) {
+    std::string d;
+    for (std::size_t k = 0; k < n; ++k)
+      d += static_cast<char>('0' + pick(10));
+    return d;
+  };
+  const char* const signs[] = {"", "", "", "-", "-", "+", "+-", "--", "-+"};
+  const char* const blanks[] = {"", "", "", " ", "\t", "  "};
+  const char* const specials[] = {"inf",
+                                  "-inf",
+                                  "nan",
+                                  "-nan",
+                                  "infinity",
+                                  "NaN",
+                                  "0x1p3",
+                                  "1e",
+                                  "1e+",
+                                  ".",
+                                  "-.",
+                                  "e5",
+                                  "1.5.2",
+                                  "1,5",
+                                  "12a",
+                                  "a12",
+                                  "9007199254740992",
+                                  "9007199254740993",
+                                  "-9007199254740993",
+                                  "1e22",
+                                  "1e23",
+                                  "123456789012345678",
+                                  "1234567890123456789012",
+                                  "0e999",
+                                  "1e-400",
+                                  "1e400",
+                                  "-0",
+                                  "-0.0e-5",
+                                  "4.9e-324",
+                                  "2.5E+3"};
+  std::vector<std::string> fields;
+  for (const char* s : specials)
+    fields.emplace_back(s);
+  while (fields.size() < 120000) {
+    std::string f = signs[pick(std::size(signs))];
+    const std::size_t form = pick(10);
+    const std::size_t n_int = form < 7 ? pick(8) : pick(26);
+    const std::size_t n_frac = form < 7 ? pick(10) : pick(26);
+    f += digits(n_int);
+    if (pick(4) != 0)
+      f += "." + digits(n_frac);
+    if (pick(5) == 0) {
+      f += pick(2) == 0 ? "e" : "E";
+      f += signs[pick(6)];
+      f += digits(pick(4));
+    }
+    if (pick(40) == 0)
+      f.insert(pick(f.size() + 1), 1, "x.e-+ "[pick(6)]);
+    fields.push_back(std::string(blanks[pick(std::size(blanks))]) + f +
+                     blanks[pick(std::size(blanks))]);
+  }
+  std::size_t accepted = 0, rejected = 0;
+  std::ostringstream good;
+  good << kHeader;
+  std::vector<double> expected;
+  for (const std::string& f : fields) {
+    std::string_view t = f;
+    while (!t.empty() && (t.front() == ' ' || t.front() == '\t'))
+      t.remove_prefix(1);
+    while (!t.empty() && (t.back() == ' ' || t.back() == '\t'))
+      t.remove_suffix(1);
+    const bool empty = t.empty();
+    if (!t.empty() && t.front() == '+')
+      t.remove_prefix(1);
+    double x = 0.0;
+    const auto r = std::from_chars(t.data(), t.data() + t.size(), x);
+    if (!empty && r.ec == std::errc() && r.ptr == t.data() + t.size()) {
+      good << expected.size() * 0.005 << "," << f << ",0,0,0,0,0\n";
+      expected.push_back(x);
+      ++accepted;
+      continue;
+    }
+    ++rejected;
+    if (rejected % 7 != 0 && rejected > 40)
+      continue;  // every special, then one in seven: each needs a reader of its own
+    std::istringstream in(kHeader + "0," + f + ",0,0,0,0,0\n");
+    CsvSampleReader reader(in, "walk.csv");
+    est::RawSample s;
+    EXPECT_THROW(reader.next(s), proto::InputError) << "'" << f << "'";
+  }
+  const std::vector<est::RawSample> v = read_all(good.str());
+  ASSERT_EQ(v.size(), expected.size());
+  std::size_t differ = 0;
+  for (std::size_t k = 0; k < v.size(); ++k) {
+    const double a = v[k].gyro.x(), b = expected[k];
+    if (std::memcmp(&a, &b, sizeof a) != 0 && !(std::isnan(a) && std::isnan(b)) && ++differ < 10)
+      ADD_FAILURE() << "field " << k << ": " << a << " read, " << b << " by from_chars";
+  }
+  EXPECT_EQ(differ, 0u);
+  EXPECT_GT(accepted, 60000u);
+  EXPECT_GT(rejected, 3000u);
 }
 
 }  // namespace

@@ -56,6 +56,8 @@ class CsvSampleReader {
   static constexpr std::size_t kNone = static_cast<std::size_t>(-1);
 
   bool read_content_line();  // next line that is neither blank nor a comment
+  bool read_line();          // the next line into line_; false at the end of the input
+  bool fill();               // more of the input into buf_; false at its end
   void read_header();
   void assign_role(std::size_t column, std::string_view name);
   [[noreturn]] void fail(const std::string& message) const;
@@ -63,11 +65,19 @@ class CsvSampleReader {
   double parse_number(std::string_view field, std::size_t column, bool finite_only) const;
   std::uint32_t parse_counter(std::string_view field, std::size_t column) const;
   void parse_fields(est::RawSample& out);
+  // The usual line in one pass; false when it needs parse_fields' checks (and messages).
+  bool parse_fields_fast(est::RawSample& out) const;
+  static double* value_of(est::RawSample& out, Role role);  // null for kIgnore, kCounter
 
   std::istream& in_;
   std::string source_;
   CsvReaderSettings settings_;
-  std::string line_;  // the current line, reused (no allocation per line)
+  // The input is read in blocks of what the stream has (never waiting for more than one
+  // byte, so that a pipe's lines come as they are written); buf_[pos_, end_) is unread.
+  std::vector<char> buf_;
+  std::size_t pos_ = 0, end_ = 0;
+  bool eof_ = false;
+  std::string_view line_;  // the current line, in buf_ (valid until the next read)
   std::size_t line_no_ = 0;
   std::uint64_t samples_ = 0;
 
