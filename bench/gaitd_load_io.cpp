@@ -38,6 +38,7 @@ Pty::Pty() {
   char name[256] = {};
   if (openpty(&master_, &slave, name, nullptr, nullptr) != 0)
     throw std::runtime_error(std::string("openpty: ") + std::strerror(errno));
+  fcntl(master_, F_SETFD, FD_CLOEXEC);  // not inherited by the gaitd this tool starts
   // Raw before gaitd opens it: every byte value passes unchanged (gaitd sets raw too).
   termios t{};
   tcgetattr(slave, &t);

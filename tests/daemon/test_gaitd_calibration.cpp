@@ -41,6 +41,8 @@ class PtyUnit {
     char name[256] = {};
     if (openpty(&master_, &slave_, name, nullptr, nullptr) != 0)
       throw std::runtime_error("openpty failed");
+    fcntl(master_, F_SETFD, FD_CLOEXEC);  // not inherited by the gaitd the test starts
+    fcntl(slave_, F_SETFD, FD_CLOEXEC);
     termios t{};
     tcgetattr(slave_, &t);
     cfmakeraw(&t);

@@ -33,6 +33,7 @@ class PtyDevice {
     if (openpty(&master_, &slave, name, nullptr, nullptr) != 0) {
       throw std::runtime_error("openpty failed");
     }
+    fcntl(master_, F_SETFD, FD_CLOEXEC);  // a child the test starts must not hold it open
     termios t{};
     tcgetattr(slave, &t);
     cfmakeraw(&t);
