@@ -48,7 +48,7 @@ OfflinePipeline::OfflinePipeline(est::EstimatorSettings settings, est::Calibrati
 }
 
 void OfflinePipeline::feed(const est::RawSample& raw) {
-  deliver(estimator_.feed(calibrator_.apply(raw)));
+  deliver(estimator_.feed_with([&](est::ImuSample& s) { calibrator_.apply(raw, s); }));
 }
 
 void OfflinePipeline::finish() {

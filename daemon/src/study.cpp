@@ -221,7 +221,8 @@ RunResult run_one(const Variant& v, const sim::SensorModel& model, const sim::Re
   std::vector<est::TrajectoryPoint> traj;
   traj.reserve(rec.raw.size());
   for (const est::RawSample& r : rec.raw) {
-    const est::StrideEstimator::Output o = est.feed(cal.apply(r));
+    const est::StrideEstimator::Output o =
+        est.feed_with([&](est::ImuSample& s) { cal.apply(r, s); });
     traj.insert(traj.end(), o.trajectory.begin(), o.trajectory.end());
   }
   const est::StrideEstimator::Output o = est.finish();

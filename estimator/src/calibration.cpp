@@ -109,8 +109,7 @@ void Calibrator::update_cache(double temp_c) {
   cache_valid_ = true;
 }
 
-ImuSample Calibrator::apply(const RawSample& raw) {
-  ImuSample s;
+void Calibrator::apply(const RawSample& raw, ImuSample& s) {
   s.t_s = raw.t_s;
   s.flags = raw.flags;
   double temp = raw.temp_c;
@@ -130,7 +129,6 @@ ImuSample Calibrator::apply(const RawSample& raw) {
   if (!std::isfinite(raw.t_s) || !s.omega_b.allFinite() || !s.f_b.allFinite()) {
     s.flags |= kNonFinite;
   }
-  return s;
 }
 
 }  // namespace gaitd::est

@@ -141,22 +141,9 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
   attitude_ = make_attitude(Quaternion::identity());
 }
 
+// The sample is checked where the detector keeps it (one copy of it, not two).
 StrideEstimator::Output StrideEstimator::feed(const ImuSample& sample) {
-  out_strides_.clear();
-  out_traj_.clear();
-  out_early_.clear();
-  // The sample is checked where the detector keeps it (one copy of it, not two).
-  const LabelView v = std::visit(
-      [&](auto& d) {
-        ImuSample& s = d.slot();
-        s = sample;
-        check_sample(s);
-        return d.push_slot();
-      },
-      detector_);
-  if (v.sample != nullptr)
-    process(*v.sample, v.still);
-  return {out_strides_, out_traj_, out_early_};
+  return feed_with([&](ImuSample& s) { s = sample; });
 }
 
 StrideEstimator::Output StrideEstimator::finish() {

@@ -62,7 +62,12 @@ class Calibrator {
   // Never throws. Carries the raw sample's flags over and adds kTempOutOfRange /
   // kTempUnknown (the reference point nearest 25 °C is used when the temperature is unknown)
   // and kNonFinite.
-  ImuSample apply(const RawSample& raw);
+  ImuSample apply(const RawSample& raw) {
+    ImuSample s;
+    apply(raw, s);
+    return s;
+  }
+  void apply(const RawSample& raw, ImuSample& out);  // the same, into out
 
   const CalibrationTable& table() const { return table_; }
 

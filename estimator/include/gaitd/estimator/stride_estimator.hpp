@@ -177,6 +177,25 @@ class StrideEstimator {
 
   // Feeds one calibrated sample. The returned spans stay valid until the next call.
   Output feed(const ImuSample& sample);
+  // The same without a copy of the sample: fill(ImuSample&) writes it where the estimator
+  // keeps it (gaitd-offline calibrates into it).
+  template <class Fill>
+  Output feed_with(Fill&& fill) {
+    out_strides_.clear();
+    out_traj_.clear();
+    out_early_.clear();
+    const LabelView v = std::visit(
+        [&](auto& d) {
+          ImuSample& s = d.slot();
+          fill(s);
+          check_sample(s);
+          return d.push_slot();
+        },
+        detector_);
+    if (v.sample != nullptr)
+      process(*v.sample, v.still);
+    return {out_strides_, out_traj_, out_early_};
+  }
 
   // End of the recording: labels and processes the samples the detector still holds. A
   // motion whose end foot-flat had begun (at least min_still_s of it) ends there, as when the
