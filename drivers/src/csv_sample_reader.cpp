@@ -137,7 +137,9 @@ bool CsvSampleReader::fill() {
 bool CsvSampleReader::read_line() {
   std::size_t searched = pos_;
   for (;;) {
-    const void* nl = std::memchr(buf_.data() + searched, '\n', end_ - searched);
+    // (Not memchr on an empty range: buf_ has no storage before the first fill.)
+    const void* nl =
+        searched < end_ ? std::memchr(buf_.data() + searched, '\n', end_ - searched) : nullptr;
     if (nl != nullptr) {
       const std::size_t at = static_cast<std::size_t>(static_cast<const char*>(nl) - buf_.data());
       line_ = std::string_view(buf_.data() + pos_, at - pos_);
