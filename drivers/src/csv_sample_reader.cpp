@@ -267,6 +267,14 @@ bool is_blank(char c) {
   return c == ' ' || c == '\t';
 }
 
+// [p, end) without the blanks around it: trim() on a range, without find_first_not_of.
+void trim_blanks(const char*& p, const char*& end) {
+  while (p != end && is_blank(*p))
+    ++p;
+  while (end != p && is_blank(end[-1]))
+    --end;
+}
+
 // 10^k, k = 0 ... 22: every one exact in a double.
 constexpr std::array<double, 23> kExactPow10 = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
                                                 1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
@@ -328,10 +336,7 @@ bool parse_simple_decimal(const char* p, const char* end, double& out) {
 
 // A field's number as parse_number() reads it, or false where parse_number() would fail.
 bool fast_number(const char* p, const char* end, double& out) {
-  while (p != end && is_blank(*p))
-    ++p;
-  while (end != p && is_blank(end[-1]))
-    --end;
+  trim_blanks(p, end);
   if (p != end && *p == '+')
     ++p;
   if (p == end)
@@ -383,10 +388,7 @@ bool CsvSampleReader::parse_fields_fast(est::RawSample& out) const {
     if (role == Role::kCounter) {
       const char* a = p;
       const char* b = q;
-      while (a != b && is_blank(*a))
-        ++a;
-      while (b != a && is_blank(b[-1]))
-        --b;
+      trim_blanks(a, b);
       std::uint64_t c = 0;
       const auto r = std::from_chars(a, b, c);
       if (a == b || r.ec != std::errc() || r.ptr != b ||
@@ -410,37 +412,11 @@ void CsvSampleReader::parse_fields(est::RawSample& out) {
     const std::size_t comma = rest.find(',');
     const std::string_view field = rest.substr(0, comma);
     rest.remove_prefix(comma == std::string_view::npos ? rest.size() : comma + 1);
-    switch (roles_[i]) {
-      case Role::kIgnore:
-        break;
-      case Role::kTime:
-        out.t_s = parse_number(field, i, true);
-        break;
-      case Role::kGx:
-        out.gyro.x() = parse_number(field, i, false);
-        break;
-      case Role::kGy:
-        out.gyro.y() = parse_number(field, i, false);
-        break;
-      case Role::kGz:
-        out.gyro.z() = parse_number(field, i, false);
-        break;
-      case Role::kAx:
-        out.accel.x() = parse_number(field, i, false);
-        break;
-      case Role::kAy:
-        out.accel.y() = parse_number(field, i, false);
-        break;
-      case Role::kAz:
-        out.accel.z() = parse_number(field, i, false);
-        break;
-      case Role::kTemp:
-        out.temp_c = parse_number(field, i, false);
-        break;
-      case Role::kCounter:
-        out.counter = parse_counter(field, i);
-        break;
-    }
+    const Role role = roles_[i];
+    if (role == Role::kCounter)
+      out.counter = parse_counter(field, i);
+    else if (role != Role::kIgnore)
+      *value_of(out, role) = parse_number(field, i, role == Role::kTime);
   }
 }
 

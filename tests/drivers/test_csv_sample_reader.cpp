@@ -263,9 +263,7 @@ struct Read {
   std::vector<std::size_t> lines;
 };
 
-Read read_pieces(const std::string& text, std::vector<std::size_t> pieces) {
-  PiecesBuf buf(text, std::move(pieces));
-  std::istream in(&buf);
+Read read_stream(std::istream& in) {
   CsvSampleReader r(in, "walk.csv");
   Read out;
   est::RawSample x;
@@ -274,6 +272,12 @@ Read read_pieces(const std::string& text, std::vector<std::size_t> pieces) {
     out.lines.push_back(r.line_number());
   }
   return out;
+}
+
+Read read_pieces(const std::string& text, std::vector<std::size_t> pieces) {
+  PiecesBuf buf(text, std::move(pieces));
+  std::istream in(&buf);
+  return read_stream(in);
 }
 
 void expect_same(const Read& a, const Read& b) {
@@ -314,14 +318,7 @@ TEST(CsvSampleReader, ReadsTheSameLinesWhateverPiecesTheInputComesIn) {
   expect_same(one, read_pieces(text.str(), {1000000}));
   expect_same(one, read_pieces(text.str(), {3, 70001, 1, 65535, 2, 131072, 17}));
   std::istringstream in(text.str());
-  CsvSampleReader r(in, "walk.csv");
-  Read ss;
-  est::RawSample x;
-  while (r.next(x)) {
-    ss.samples.push_back(x);
-    ss.lines.push_back(r.line_number());
-  }
-  expect_same(one, ss);
+  expect_same(one, read_stream(in));
 }
 
 TEST(CsvSampleReader, AReadErrorIsAnInputErrorAtTheLineItStopsIn) {
