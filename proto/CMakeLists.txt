@@ -4,7 +4,8 @@ find_package(nlohmann_json 3.11 REQUIRED)
 
 add_library(gaitd_proto
   src/errors.cpp
-  src/calibration_file.cpp)
+  src/calibration_file.cpp
+  src/line_reader.cpp)
 add_library(gaitd::proto ALIAS gaitd_proto)
 target_include_directories(gaitd_proto PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(gaitd_proto

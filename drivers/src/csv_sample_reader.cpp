@@ -4,10 +4,10 @@
 #include <array>
 #include <charconv>
 #include <cmath>
-#include <cstring>
-#include <exception>
 #include <limits>
 #include <utility>
+
+#include "gaitd/proto/fast_decimal.hpp"
 
 namespace gaitd::drivers {
 namespace {
@@ -86,7 +86,7 @@ std::string quoted(std::string_view s) {
 
 CsvSampleReader::CsvSampleReader(std::istream& in, std::string source_name,
                                  const CsvReaderSettings& s)
-    : in_(in), source_(std::move(source_name)), settings_(s) {
+    : source_(std::move(source_name)), settings_(s), lines_(in, source_) {
   if (!(settings_.fixed_rate_hz >= 0.0) || !std::isfinite(settings_.fixed_rate_hz)) {
     throw proto::ConfigError(source_, 0, "the fixed sample rate must be a positive number of Hz");
   }
@@ -94,76 +94,14 @@ CsvSampleReader::CsvSampleReader(std::istream& in, std::string source_name,
 }
 
 void CsvSampleReader::fail(const std::string& message) const {
-  throw proto::InputError(source_, line_no_, message);
-}
-
-// Appends what the stream has buffered (or, when it has nothing buffered, the next byte,
-// which waits for the input as std::getline would) to buf_[0, end_), after moving the unread
-// part to the front.
-bool CsvSampleReader::fill() {
-  if (eof_)
-    return false;
-  if (pos_ > 0) {
-    std::copy(buf_.begin() + static_cast<std::ptrdiff_t>(pos_),
-              buf_.begin() + static_cast<std::ptrdiff_t>(end_), buf_.begin());
-    end_ -= pos_;
-    pos_ = 0;
-  }
-  if (buf_.size() - end_ < 4096)
-    buf_.resize(std::max<std::size_t>(2 * buf_.size(), 64 * 1024));
-  std::streambuf* const sb = in_.rdbuf();
-  try {
-    const std::streamsize room = static_cast<std::streamsize>(buf_.size() - end_);
-    const std::streamsize avail = sb == nullptr ? -1 : sb->in_avail();
-    if (avail > 0) {
-      end_ += static_cast<std::size_t>(sb->sgetn(buf_.data() + end_, std::min(avail, room)));
-      return true;
-    }
-    const int c = sb == nullptr ? std::char_traits<char>::eof() : sb->sbumpc();
-    if (std::char_traits<char>::eq_int_type(c, std::char_traits<char>::eof())) {
-      eof_ = true;
-      return false;
-    }
-    buf_[end_++] = std::char_traits<char>::to_char_type(c);
-    return true;
-  } catch (const std::exception&) {  // the stream buffer's read failed
-    ++line_no_;
-    fail("read error");
-  }
-}
-
-// As std::getline: the text up to the next '\n' (not included), or the rest of the input
-// when it does not end in one.
-bool CsvSampleReader::read_line() {
-  std::size_t searched = pos_;
-  for (;;) {
-    // (Not memchr on an empty range: buf_ has no storage before the first fill.)
-    const void* nl =
-        searched < end_ ? std::memchr(buf_.data() + searched, '\n', end_ - searched) : nullptr;
-    if (nl != nullptr) {
-      const std::size_t at = static_cast<std::size_t>(static_cast<const char*>(nl) - buf_.data());
-      line_ = std::string_view(buf_.data() + pos_, at - pos_);
-      pos_ = at + 1;
-      return true;
-    }
-    const std::size_t done = end_ - pos_;  // searched already, and kept by fill()
-    if (!fill()) {
-      if (pos_ == end_)
-        return false;
-      line_ = std::string_view(buf_.data() + pos_, end_ - pos_);
-      pos_ = end_;
-      return true;
-    }
-    searched = pos_ + done;
-  }
+  throw proto::InputError(source_, lines_.line_number(), message);
 }
 
 bool CsvSampleReader::read_content_line() {
-  while (read_line()) {
-    ++line_no_;
+  while (lines_.next(line_)) {
     if (!line_.empty() && line_.back() == '\r')
       line_.remove_suffix(1);
-    if (line_no_ == 1 && line_.substr(0, 3) == "\xEF\xBB\xBF")
+    if (lines_.line_number() == 1 && line_.substr(0, 3) == "\xEF\xBB\xBF")
       line_.remove_prefix(3);  // UTF-8 BOM
     const std::size_t first = line_.find_first_not_of(kBlanks);
     if (first == std::string::npos || line_[first] == '#')
@@ -175,7 +113,7 @@ bool CsvSampleReader::read_content_line() {
 
 void CsvSampleReader::read_header() {
   if (!read_content_line()) {
-    if (line_no_ == 0)
+    if (lines_.line_number() == 0)
       throw proto::InputError(source_, 0, "empty file: no header line");
     fail("no header line: the file has only comments and blank lines");
   }
@@ -275,65 +213,6 @@ void trim_blanks(const char*& p, const char*& end) {
     --end;
 }
 
-// 10^k, k = 0 ... 22: every one exact in a double.
-constexpr std::array<double, 23> kExactPow10 = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
-                                                1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
-                                                1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
-
-// A decimal number [-]digits[.digits][(e|E)[+|-]digits] whose digits, as an integer m, are
-// at most 2^53 and whose power of ten e is within ±22: m and 10^|e| are exact doubles, so
-// the one product or quotient m·10^e is the correctly rounded value, as std::from_chars
-// gives it (Clinger 1990). Anything else returns false (std::from_chars decides).
-bool parse_simple_decimal(const char* p, const char* end, double& out) {
-  const bool negative = p != end && *p == '-';
-  if (negative)
-    ++p;
-  std::uint64_t m = 0;
-  int exp10 = 0;
-  bool digits = false;
-  for (; p != end && static_cast<unsigned char>(*p - '0') < 10; ++p) {
-    if (m >= 100000000000000000ULL)  // 10^17: m stays far from overflowing
-      return false;
-    m = m * 10 + static_cast<unsigned>(*p - '0');
-    digits = true;
-  }
-  if (p != end && *p == '.') {
-    for (++p; p != end && static_cast<unsigned char>(*p - '0') < 10; ++p) {
-      if (m >= 100000000000000000ULL)
-        return false;
-      m = m * 10 + static_cast<unsigned>(*p - '0');
-      --exp10;
-      digits = true;
-    }
-  }
-  if (!digits)
-    return false;
-  if (p != end && (*p == 'e' || *p == 'E')) {
-    ++p;
-    const bool negative_exp = p != end && *p == '-';
-    if (p != end && (*p == '-' || *p == '+'))
-      ++p;
-    int e = 0;
-    bool exp_digits = false;
-    for (; p != end && static_cast<unsigned char>(*p - '0') < 10; ++p) {
-      if (e > 1000)
-        return false;
-      e = e * 10 + (*p - '0');
-      exp_digits = true;
-    }
-    if (!exp_digits)
-      return false;
-    exp10 += negative_exp ? -e : e;
-  }
-  if (p != end || m > (std::uint64_t{1} << 53) || exp10 < -22 || exp10 > 22)
-    return false;
-  const double x = static_cast<double>(m);
-  const double v = exp10 < 0 ? x / kExactPow10[static_cast<std::size_t>(-exp10)]
-                             : x * kExactPow10[static_cast<std::size_t>(exp10)];
-  out = negative ? -v : v;
-  return true;
-}
-
 // A field's number as parse_number() reads it, or false where parse_number() would fail.
 bool fast_number(const char* p, const char* end, double& out) {
   trim_blanks(p, end);
@@ -341,7 +220,7 @@ bool fast_number(const char* p, const char* end, double& out) {
     ++p;
   if (p == end)
     return false;
-  if (parse_simple_decimal(p, end, out))
+  if (proto::parse_simple_decimal(p, end, out))
     return true;
   const auto r = std::from_chars(p, end, out);
   return r.ec == std::errc() && r.ptr == end;

@@ -1,6 +1,6 @@
 # tests for proto/
 gaitd_add_test(test_proto
-  SOURCES test_calibration_file.cpp
+  SOURCES test_calibration_file.cpp test_line_reader.cpp
   LIBS gaitd::proto
   LABELS proto)
 

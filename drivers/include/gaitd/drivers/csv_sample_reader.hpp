@@ -19,6 +19,7 @@
 
 #include "gaitd/estimator/types.hpp"
 #include "gaitd/proto/errors.hpp"
+#include "gaitd/proto/line_reader.hpp"
 
 namespace gaitd::drivers {
 
@@ -48,7 +49,7 @@ class CsvSampleReader {
   bool uses_time_column() const { return settings_.fixed_rate_hz <= 0.0; }
   const std::vector<std::string>& columns() const { return names_; }
   const std::string& source_name() const { return source_; }
-  std::size_t line_number() const { return line_no_; }  // of the last line read, 1-based
+  std::size_t line_number() const { return lines_.line_number(); }  // of the last line read
   std::uint64_t samples_read() const { return samples_; }
 
  private:
@@ -56,8 +57,6 @@ class CsvSampleReader {
   static constexpr std::size_t kNone = static_cast<std::size_t>(-1);
 
   bool read_content_line();  // next line that is neither blank nor a comment
-  bool read_line();          // the next line into line_; false at the end of the input
-  bool fill();               // more of the input into buf_; false at its end
   void read_header();
   void assign_role(std::size_t column, std::string_view name);
   [[noreturn]] void fail(const std::string& message) const;
@@ -69,16 +68,10 @@ class CsvSampleReader {
   bool parse_fields_fast(est::RawSample& out) const;
   static double* value_of(est::RawSample& out, Role role);  // null for kIgnore, kCounter
 
-  std::istream& in_;
   std::string source_;
   CsvReaderSettings settings_;
-  // The input is read in blocks of what the stream has (never waiting for more than one
-  // byte, so that a pipe's lines come as they are written); buf_[pos_, end_) is unread.
-  std::vector<char> buf_;
-  std::size_t pos_ = 0, end_ = 0;
-  bool eof_ = false;
-  std::string_view line_;  // the current line, in buf_ (valid until the next read)
-  std::size_t line_no_ = 0;
+  proto::LineReader lines_;
+  std::string_view line_;  // the current line, in lines_ (valid until the next read)
   std::uint64_t samples_ = 0;
 
   std::vector<std::string> names_;
