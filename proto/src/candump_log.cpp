@@ -1,26 +1,45 @@
 #include "gaitd/proto/candump_log.hpp"
 
+#include <array>
 #include <charconv>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 
 #include "gaitd/proto/errors.hpp"
+#include "gaitd/proto/fast_decimal.hpp"
 
 namespace gaitd::proto {
 namespace {
 
+// The value of each hex digit, -1 for any other character.
+constexpr std::array<std::int8_t, 256> kHexValue = [] {
+  std::array<std::int8_t, 256> t{};
+  for (int c = 0; c < 256; ++c) {
+    t[static_cast<std::size_t>(c)] = static_cast<std::int8_t>(c >= '0' && c <= '9'   ? c - '0'
+                                                              : c >= 'a' && c <= 'f' ? c - 'a' + 10
+                                                              : c >= 'A' && c <= 'F' ? c - 'A' + 10
+                                                                                     : -1);
+  }
+  return t;
+}();
+
 int hex_digit(char c) {
-  if (c >= '0' && c <= '9')
-    return c - '0';
-  if (c >= 'a' && c <= 'f')
-    return c - 'a' + 10;
-  if (c >= 'A' && c <= 'F')
-    return c - 'A' + 10;
-  return -1;
+  return kHexValue[static_cast<unsigned char>(c)];
 }
 
 bool valid_fd_length(std::size_t n) {
   return n <= 8 || n == 12 || n == 16 || n == 20 || n == 24 || n == 32 || n == 48 || n == 64;
+}
+
+// The first blank (space or tab) of s, or npos: find_first_of(" \t") without a memchr per
+// character.
+std::size_t find_blank(std::string_view s) {
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == ' ' || s[i] == '\t')
+      return i;
+  }
+  return std::string_view::npos;
 }
 
 std::string_view trim(std::string_view s) {
@@ -36,13 +55,21 @@ std::string_view trim(std::string_view s) {
 
 std::optional<CandumpRecord> parse_candump_line(std::string_view line, const std::string& file,
                                                 std::size_t line_no) {
-  auto fail = [&](const std::string& what) -> std::optional<CandumpRecord> {
-    throw InputError(file, line_no, what);
-  };
+  CandumpRecord r;
+  if (!parse_candump_line(line, file, line_no, r))
+    return std::nullopt;
+  return r;
+}
+
+bool parse_candump_line(std::string_view line, const std::string& file, std::size_t line_no,
+                        CandumpRecord& r) {
+  auto fail = [&](const std::string& what) -> bool { throw InputError(file, line_no, what); };
   line = trim(line);
   if (line.empty() || line.front() == '#')
-    return std::nullopt;
-  CandumpRecord r;
+    return false;
+  r.frame = CanFrame{};
+  r.error_frame = false;
+  r.remote = false;
   // (SECONDS.FRACTION)
   if (line.front() != '(')
     return fail("expected \"(time stamp)\" at the start of the line");
@@ -51,20 +78,22 @@ std::optional<CandumpRecord> parse_candump_line(std::string_view line, const std
     return fail("no closing \")\" after the time stamp");
   const std::string_view ts = line.substr(1, close - 1);
   double t = 0.0;
-  const auto tr = std::from_chars(ts.data(), ts.data() + ts.size(), t);
-  // from_chars also reads "nan" and "inf": not a time (found by tests/fuzz/fuzz_candump).
-  if (tr.ec != std::errc() || tr.ptr != ts.data() + ts.size() || !std::isfinite(t)) {
-    return fail("bad time stamp \"" + std::string(ts) + "\"");
+  if (!parse_simple_decimal(ts.data(), ts.data() + ts.size(), t)) {
+    const auto tr = std::from_chars(ts.data(), ts.data() + ts.size(), t);
+    // from_chars also reads "nan" and "inf": not a time (found by tests/fuzz/fuzz_candump).
+    if (tr.ec != std::errc() || tr.ptr != ts.data() + ts.size() || !std::isfinite(t)) {
+      return fail("bad time stamp \"" + std::string(ts) + "\"");
+    }
   }
   r.frame.t_s = t;
   line = trim(line.substr(close + 1));
   // Interface.
-  const std::size_t sp = line.find_first_of(" \t");
+  const std::size_t sp = find_blank(line);
   if (sp == std::string_view::npos)
     return fail("expected \"interface id#data\" after the time");
-  r.iface = std::string(line.substr(0, sp));
+  r.iface.assign(line.substr(0, sp));  // keeps its storage from the last record
   line = trim(line.substr(sp + 1));
-  const std::size_t end = line.find_first_of(" \t");
+  const std::size_t end = find_blank(line);
   const std::string_view frame = line.substr(0, end);  // trailing fields are ignored
   // Id.
   const std::size_t hash = frame.find('#');
@@ -99,7 +128,7 @@ std::optional<CandumpRecord> parse_candump_line(std::string_view line, const std
     data.remove_prefix(1);
   } else if (!data.empty() && (data.front() == 'R' || data.front() == 'r')) {
     r.remote = true;
-    return r;
+    return true;
   }
   if (data.size() % 2 != 0)
     return fail("odd number of hex digits in the data");
@@ -115,7 +144,7 @@ std::optional<CandumpRecord> parse_candump_line(std::string_view line, const std
     r.frame.data[i] = static_cast<std::uint8_t>(hi * 16 + lo);
   }
   r.frame.len = static_cast<std::uint8_t>(n);
-  return r;
+  return true;
 }
 
 std::string format_candump_line(const CanFrame& f, std::string_view iface) {
@@ -143,12 +172,10 @@ std::string format_candump_line(const CanFrame& f, std::string_view iface) {
 }
 
 bool CandumpReader::next(CandumpRecord& out) {
-  while (std::getline(in_, buf_)) {
-    ++line_;
-    if (auto r = parse_candump_line(buf_, name_, line_)) {
-      out = std::move(*r);
+  std::string_view line;
+  while (lines_.next(line)) {
+    if (parse_candump_line(line, lines_.name(), lines_.line_number(), out))
       return true;
-    }
   }
   return false;
 }

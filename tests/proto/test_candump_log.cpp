@@ -2,10 +2,18 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <random>
 #include <sstream>
+#include <string>
+#include <vector>
 
 #include "gaitd/proto/errors.hpp"
+#include "pieces_buf.hpp"
 
 namespace gaitd::proto {
 namespace {
@@ -120,6 +128,128 @@ TEST(CandumpLog, ReaderCountsLines) {
     ADD_FAILURE();
   } catch (const InputError& e) {
     EXPECT_EQ(e.line(), 5u);
+  }
+}
+
+// The time stamp is read exactly as std::from_chars reads it, by the fast path or not:
+// candump's own six decimals, more digits than a double holds, exponents, signs.
+TEST(CandumpLog, TimeStampsAreReadExactlyAsFromCharsReadsThem) {
+  std::mt19937_64 rng(11);
+  std::uniform_real_distribution<double> secs(0.0, 2e9);
+  std::uniform_int_distribution<int> kind(0, 5), prec(0, 20), e10(-30, 30);
+  char text[128];
+  for (int i = 0; i < 100000; ++i) {
+    const double x = secs(rng);
+    switch (kind(rng)) {
+      case 0:
+        std::snprintf(text, sizeof text, "%.6f", x);
+        break;
+      case 1:
+        std::snprintf(text, sizeof text, "%.*f", prec(rng), x);
+        break;
+      case 2:
+        std::snprintf(text, sizeof text, "%.*e", prec(rng), x * 1e-9);
+        break;
+      case 3:
+        std::snprintf(text, sizeof text, "%.3fe%d", x * 1e-9, e10(rng));
+        break;
+      case 4:
+        std::snprintf(text, sizeof text, "-%.*g", prec(rng) + 1, x);
+        break;
+      default:
+        std::snprintf(text, sizeof text, "%.0f.%.0f", x, x);  // 20 and more digits
+        break;
+    }
+    double want = 0.0;
+    const auto r = std::from_chars(text, text + std::strlen(text), want);
+    ASSERT_EQ(r.ptr, text + std::strlen(text)) << text;
+    const std::string line = std::string("(") + text + ") vcan0 123#00";
+    if (!std::isfinite(want)) {
+      EXPECT_THROW(parse_candump_line(line, "t.log", 1), InputError) << text;
+      continue;
+    }
+    const auto rec = parse_candump_line(line, "t.log", 1);
+    ASSERT_TRUE(rec) << text;
+    ASSERT_EQ(rec->frame.t_s, want) << text;  // to the bit
+  }
+}
+
+// A record read in place over the last one keeps nothing of it.
+TEST(CandumpLog, ARecordReadInPlaceKeepsNothingOfTheLastOne) {
+  CandumpRecord rec;
+  ASSERT_TRUE(
+      parse_candump_line("(1.0) can0 20000040##100112233445566778899AABB", "t.log", 1, rec));
+  EXPECT_TRUE(rec.error_frame && rec.frame.fd && rec.frame.extended);
+  ASSERT_TRUE(parse_candump_line("(2.0) vcan0 123#R", "t.log", 2, rec));
+  EXPECT_TRUE(rec.remote);
+  ASSERT_TRUE(parse_candump_line("(3.0) x 7FF#01", "t.log", 3, rec));
+  const auto fresh = parse_candump_line("(3.0) x 7FF#01", "t.log", 3);
+  ASSERT_TRUE(fresh);
+  EXPECT_EQ(rec.iface, "x");
+  EXPECT_FALSE(rec.error_frame || rec.remote || rec.frame.fd || rec.frame.extended);
+  EXPECT_EQ(rec.frame.len, 1);
+  EXPECT_EQ(rec.frame.data, fresh->frame.data);  // the old payload's bytes are gone
+  EXPECT_FALSE(parse_candump_line("  # comment", "t.log", 4, rec));
+  EXPECT_EQ(rec.frame.id, 0x7FFu);  // unchanged by a comment
+}
+
+// The reader gives the records parse_candump_line gives line by line, whatever pieces the
+// log comes in, and a read that fails is an error at the line it stops in.
+TEST(CandumpLog, ReaderReadsTheSameRecordsWhateverPiecesTheLogComesIn) {
+  std::string log = "# recorded\n";
+  std::vector<double> times;
+  for (int i = 0; i < 20000; ++i) {
+    CanFrame f;
+    f.id = 0x100u + static_cast<unsigned>(i % 3);
+    f.len = static_cast<std::uint8_t>(i % 9);
+    for (std::uint8_t b = 0; b < f.len; ++b)
+      f.data[b] = static_cast<std::uint8_t>(i + b);
+    f.t_s = 1436509052.0 + 0.0025 * i;
+    log += format_candump_line(f, i % 2 == 0 ? "vcan0" : "can12") + (i % 7 == 0 ? "\r\n" : "\n");
+    if (i % 1000 == 0)
+      log += "\n";
+  }
+  std::vector<CandumpRecord> want;
+  {
+    std::istringstream in(log);
+    std::size_t n = 0;
+    for (std::string line; std::getline(in, line);) {
+      if (auto r = parse_candump_line(line, "t.log", ++n))
+        want.push_back(*r);
+    }
+  }
+  ASSERT_EQ(want.size(), 20000u);
+  for (const std::vector<std::size_t>& pieces :
+       {std::vector<std::size_t>{1}, {37}, {65536}, {5, 100000, 1}}) {
+    test::PiecesBuf buf(log, pieces);
+    std::istream in(&buf);
+    CandumpReader reader(in, "t.log");
+    CandumpRecord rec;
+    std::size_t n = 0;
+    while (reader.next(rec)) {
+      ASSERT_LT(n, want.size());
+      EXPECT_EQ(rec.frame.t_s, want[n].frame.t_s);
+      EXPECT_EQ(rec.frame.id, want[n].frame.id);
+      EXPECT_EQ(rec.frame.len, want[n].frame.len);
+      EXPECT_EQ(rec.frame.data, want[n].frame.data);
+      EXPECT_EQ(rec.iface, want[n].iface);
+      ++n;
+    }
+    EXPECT_EQ(n, want.size());
+  }
+  test::PiecesBuf failing(log, {4096}, 100000);
+  std::istream in(&failing);
+  CandumpReader reader(in, "t.log");
+  CandumpRecord rec;
+  const std::size_t lines_before =
+      static_cast<std::size_t>(std::count(log.begin(), log.begin() + 100000, '\n'));
+  try {
+    while (reader.next(rec)) {
+    }
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.detail(), "read error");
+    EXPECT_EQ(e.line(), lines_before + 1);
   }
 }
 

@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "gaitd/proto/can_frame.hpp"
+#include "gaitd/proto/line_reader.hpp"
 
 namespace gaitd::proto {
 
@@ -24,23 +25,24 @@ struct CandumpRecord {
 // file and line.
 std::optional<CandumpRecord> parse_candump_line(std::string_view line, const std::string& file,
                                                 std::size_t line_no);
+// The same into out, whose storage is reused: false for a blank or '#' line (out unchanged).
+// After a throw, out holds part of the line.
+bool parse_candump_line(std::string_view line, const std::string& file, std::size_t line_no,
+                        CandumpRecord& out);
 
 // "(1436509052.249713) vcan0 123#DEADBEEF" for frame (its t_s as the time stamp).
 std::string format_candump_line(const CanFrame& frame, std::string_view iface);
 
-// Reads a log line by line (never the whole file).
+// Reads a log line by line (never the whole file), in blocks (proto::LineReader).
 class CandumpReader {
  public:
-  CandumpReader(std::istream& in, std::string name) : in_(in), name_(std::move(name)) {}
-  // False at the end of the file. Throws InputError on a malformed line.
+  CandumpReader(std::istream& in, std::string name) : lines_(in, std::move(name)) {}
+  // False at the end of the file. Throws InputError on a malformed line, or "read error".
   bool next(CandumpRecord& out);
-  std::size_t line() const { return line_; }
+  std::size_t line() const { return lines_.line_number(); }
 
  private:
-  std::istream& in_;
-  std::string name_;
-  std::string buf_;
-  std::size_t line_ = 0;
+  LineReader lines_;
 };
 
 }  // namespace gaitd::proto
