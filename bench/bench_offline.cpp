@@ -2,7 +2,8 @@
 // bytes per second, and processing the parsed samples (calibration, estimator, one JSON line
 // per stride: OfflinePipeline, the code gaitd-offline runs) in samples per second. The input
 // is the simulated unit's walk as `gaitd-sim --sensor-csv` writes it (ADC counts, temp_c,
-// counter; fair IMU, fixed seed) with its three-point counts calibration, built once.
+// counter; fair IMU, fixed seed) with its three-point counts calibration, built once; and
+// the same walk as a candump log of native CAN frames, for the candump reader.
 #include <benchmark/benchmark.h>
 
 #include <unistd.h>
@@ -21,6 +22,8 @@
 #include "file_streams.hpp"
 #include "gaitd/drivers/csv_sample_reader.hpp"
 #include "gaitd/drivers/sim_unit.hpp"
+#include "gaitd/proto/candump_log.hpp"
+#include "gaitd/proto/native_can.hpp"
 #include "offline_pipeline.hpp"
 #include "stride_json.hpp"
 
@@ -41,6 +44,7 @@ struct Recording {
   }()};
   est::CalibrationTable table = unit.counts_table({15.0, 25.0, 35.0});
   std::string csv;                  // the file's text
+  std::string candump;              // the same samples as gaitd-sim --candump logs them
   std::vector<est::RawSample> raw;  // the same samples parsed (what the pipeline is fed)
   std::filesystem::path file;       // the same text in a temporary file
 
@@ -50,6 +54,14 @@ struct Recording {
     for (std::size_t k = 0; k < unit.size(); ++k)
       w.write(unit.counts(k));
     csv = o.str();
+    proto::NativeCanEncoder encoder;
+    std::vector<proto::CanFrame> frames;
+    std::string log;
+    for (std::size_t k = 0; k < unit.size(); ++k)
+      encoder.encode(unit.counts(k), frames);
+    for (const proto::CanFrame& f : frames)
+      log += proto::format_candump_line(f, "vcan0") + '\n';
+    candump = std::move(log);
     std::istringstream in(csv);
     drivers::CsvSampleReader reader(in, "walk.csv");
     est::RawSample s;
@@ -123,6 +135,30 @@ void BM_OfflineCsvParseFile(benchmark::State& state) {
   set_parsed(state, samples);
 }
 BENCHMARK(BM_OfflineCsvParseFile)->Unit(benchmark::kMillisecond);
+
+// The candump reader (gaitd-offline --candump) over the same walk logged as native CAN
+// frames (gyro, accel, and a status frame at 10 Hz), from memory: lines into frames, not
+// decoded. Items are frames.
+void BM_OfflineCandumpParseMemory(benchmark::State& state) {
+  const Recording& r = recording();
+  std::uint64_t frames = 0;
+  for (auto _ : state) {
+    MemoryBuf buf(r.candump);
+    std::istream in(&buf);
+    proto::CandumpReader reader(in, "walk.log");
+    proto::CandumpRecord rec;
+    frames = 0;
+    while (reader.next(rec)) {
+      benchmark::DoNotOptimize(rec);
+      ++frames;
+    }
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(frames));
+  state.SetBytesProcessed(state.iterations() * static_cast<std::int64_t>(r.candump.size()));
+  state.counters["log_bytes"] = static_cast<double>(r.candump.size());
+  state.counters["frames"] = static_cast<double>(frames);
+}
+BENCHMARK(BM_OfflineCandumpParseMemory)->Unit(benchmark::kMillisecond);
 
 // Processing once parsed: OfflinePipeline over the pre-parsed samples, strides written as
 // JSON lines (stride_json) to memory (to_memory), or to /dev/null through an std::ofstream in
