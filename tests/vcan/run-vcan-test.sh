@@ -6,20 +6,21 @@
 # /work/shared/design/TESTING-VCAN.md (read its safety rules before changing the guest).
 #
 #  * Native, when this host's kernel can create a vcan (`ip link add ... type vcan` works,
-#    which needs root): creates gaitdvcan0, gaitdvcan1 (never touching an existing vcan0),
+#    which needs root): creates gaitdvcan0 ... gaitdvcan3 (never touching an existing vcan0),
 #    runs the binary, deletes them. Native runs are serialised with flock, because the
 #    interfaces are shared by the whole host.
 #  * Otherwise inside User-Mode Linux (Debian's user-mode-linux): boots linux.uml with the
 #    host root mounted READ-ONLY through hostfs and a generated /bin/sh init (never systemd),
 #    under a host-side `timeout`. The guest loads can, can-raw, can-dev and vcan, creates
-#    vcan0 and vcan1 (mtu 72, for CAN FD), runs the binary and writes its output and exit
+#    vcan0 ... vcan3 (mtu 72, for CAN FD), runs the binary and writes its output and exit
 #    status into a per-run results directory, the only host directory it can write (a second
 #    hostfs mount), then powers off. UML instances are independent (own umid and uml_dir per
 #    run), so ctest -j runs them in parallel.
 #  * Neither: fails (exit 1) with a message. A vcan test is never skipped silently.
 #
-# The binary sees GAITD_VCAN_IF0 / GAITD_VCAN_IF1 (the interfaces), GAITD_VCAN_SPARE (a name
-# free for a test to create) and GAITD_VCAN_MODE (native or uml).
+# The binary sees GAITD_VCAN_IF0 ... GAITD_VCAN_IF3 (the interfaces: IF0 and IF1 for most
+# tests, all four for several buses at once), GAITD_VCAN_SPARE (a name free for a test to
+# create) and GAITD_VCAN_MODE (native or uml).
 #
 # Environment (all optional):
 #   GAITD_VCAN_MODE      auto (default) | native | uml: force one way (and fail if it cannot work)
@@ -81,20 +82,21 @@ native_probe() {
 }
 
 run_native() {
-  if0=gaitdvcan0 if1=gaitdvcan1 spare=gaitdvcan7
+  if0=gaitdvcan0 if1=gaitdvcan1 if2=gaitdvcan2 if3=gaitdvcan3 spare=gaitdvcan7
   cleanup_native() {
-    for i in $if0 $if1 $spare; do ip link del dev "$i" 2>/dev/null || true; done
+    for i in $if0 $if1 $if2 $if3 $spare; do ip link del dev "$i" 2>/dev/null || true; done
   }
   trap cleanup_native EXIT
   cleanup_native
-  for i in $if0 $if1; do
+  for i in $if0 $if1 $if2 $if3; do
     if ! { ip link add dev "$i" type vcan && ip link set dev "$i" mtu 72 up; }; then
       die "cannot create $i natively"
     fi
   done
-  say "native vcan ($if0, $if1) on $(uname -r)"
+  say "native vcan ($if0 ... $if3) on $(uname -r)"
   status=0
-  GAITD_VCAN_IF0=$if0 GAITD_VCAN_IF1=$if1 GAITD_VCAN_SPARE=$spare GAITD_VCAN_MODE=native \
+  GAITD_VCAN_IF0=$if0 GAITD_VCAN_IF1=$if1 GAITD_VCAN_IF2=$if2 GAITD_VCAN_IF3=$if3 \
+    GAITD_VCAN_SPARE=$spare GAITD_VCAN_MODE=native \
     timeout --kill-after=10 "$timeout_s" "$bin" "$@" || status=$?
   [ "$status" -ne 124 ] || say "the test timed out after $timeout_s s"
   exit "$status"
@@ -193,12 +195,13 @@ M=/usr/lib/uml/modules/\$(uname -r)/kernel
 for m in net/can/can.ko net/can/can-raw.ko drivers/net/can/dev/can-dev.ko drivers/net/can/vcan.ko; do
   insmod "\$M/\$m" 2>> \$R/setup.log || setup_failed "insmod \$M/\$m failed: \$(tail -n 1 \$R/setup.log)"
 done
-for i in vcan0 vcan1; do
+for i in vcan0 vcan1 vcan2 vcan3; do
   { ip link add dev \$i type vcan && ip link set dev \$i mtu 72 up; } 2>> \$R/setup.log ||
     setup_failed "cannot create \$i: \$(tail -n 1 \$R/setup.log)"
 done
 uname -r > \$R/guest-kernel
-export GAITD_VCAN_IF0=vcan0 GAITD_VCAN_IF1=vcan1 GAITD_VCAN_SPARE=vcan7 GAITD_VCAN_MODE=uml
+export GAITD_VCAN_IF0=vcan0 GAITD_VCAN_IF1=vcan1 GAITD_VCAN_IF2=vcan2 GAITD_VCAN_IF3=vcan3
+export GAITD_VCAN_SPARE=vcan7 GAITD_VCAN_MODE=uml
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 cd /tmp
 date +%s.%N > \$R/t-test

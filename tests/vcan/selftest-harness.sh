@@ -22,14 +22,15 @@ check() {  # check <description> <condition...>
 # 1. Status, output, arguments and the interfaces, from inside the guest (or natively).
 status=0
 "$runner" /bin/sh -c 'printf "[%s]\n" "$@"; echo "mode=$GAITD_VCAN_MODE"
-  ip -o link show dev "$GAITD_VCAN_IF0"; ip -o link show dev "$GAITD_VCAN_IF1"; exit 3' \
+  for i in "$GAITD_VCAN_IF0" "$GAITD_VCAN_IF1" "$GAITD_VCAN_IF2" "$GAITD_VCAN_IF3"; do
+    ip -o link show dev "$i"; done; exit 3' \
   sh "a b" "it's" '$HOME' >"$out" 2>&1 || status=$?
 cat "$out"
 check "the test's exit status (3) is the runner's" [ "$status" -eq 3 ]
 check "arguments keep spaces" grep -qx '\[a b\]' "$out"
 check "arguments keep quotes" grep -qx "\\[it's\\]" "$out"
 check "arguments are not expanded" grep -qx '\[\$HOME\]' "$out"
-check "the interfaces exist with mtu 72" [ "$(grep -c 'mtu 72' "$out")" -eq 2 ]
+check "the four interfaces exist with mtu 72" [ "$(grep -c 'mtu 72' "$out")" -eq 4 ]
 check "the timings are reported" grep -q 'boot .* s, CAN set-up .* s, test .* s' "$out"
 
 # 2. No UML kernel: fails loudly, no skip.
