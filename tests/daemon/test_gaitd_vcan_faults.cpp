@@ -9,9 +9,12 @@
 //    (killed and started again: its counter and clock start over);
 //  - 16 sensors at 250 Hz flood the bus at its classic saturation rate (~8,000 frames/s);
 //  - gaitd is held up (a test fault hook) while a burst overflows its socket's queue.
+// GaitdVcanLoad (ctest vcan.gaitd_load; the cases above are vcan.gaitd_faults): 1, 4, 16 and
+// 64 sensors, the last on four buses, for the frames lost and the guest's load as sensors grow.
 // The link taken down and up, two feet on one bus and the driver's own fault handling are
 // covered by test_gaitd_vcan.cpp and tests/vcan/test_socketcan_vcan.cpp; not repeated here.
-// Lines starting with "FIGURE" are the measured figures (docs/reliability.md).
+// Lines starting with "FIGURE" are the measured figures (docs/reliability.md,
+// docs/performance.md).
 #include <gtest/gtest.h>
 #include <linux/can.h>
 #include <linux/can/error.h>
@@ -30,8 +33,11 @@
 #include <functional>
 #include <iostream>
 #include <map>
+#include <memory>
 #include <sstream>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "gaitd/drivers/socketcan.hpp"
 #include "gaitd/proto/candump_log.hpp"
@@ -132,12 +138,14 @@ void step(const std::string& what) {
   std::cout << "  - " << what << std::endl;
 }
 
-// gaitd's configuration: the sensors of one CAN interface, native protocol.
+// gaitd's configuration: sensors on CAN, native protocol (on the rig's interface unless one
+// names its own).
 struct SensorSpec {
   std::string name;
   int node = 0;
   std::string calibration;
   double rate_hz = 200.0;
+  std::string iface = {};  // empty: the rig's interface
 };
 
 std::string write_config(const TempDir& dir, const std::string& iface,
@@ -145,9 +153,9 @@ std::string write_config(const TempDir& dir, const std::string& iface,
   std::string c = "[daemon]\nsocket = \"" + dir / "gaitd.sock" + "\"\nstore = \"" +
                   dir / "gaitd.db" + "\"\nrecord_dir = \"" + dir / "rec" + "\"\n";
   for (const SensorSpec& s : sensors) {
-    c += "\n[[sensor]]\nname = \"" + s.name + "\"\ntransport = \"can\"\ninterface = \"" + iface +
-         "\"\nnode = " + std::to_string(s.node) + "\nrate_hz = " + std::to_string(s.rate_hz) +
-         "\ncalibration = \"" + s.calibration + "\"\n";
+    c += "\n[[sensor]]\nname = \"" + s.name + "\"\ntransport = \"can\"\ninterface = \"" +
+         (s.iface.empty() ? iface : s.iface) + "\"\nnode = " + std::to_string(s.node) +
+         "\nrate_hz = " + std::to_string(s.rate_hz) + "\ncalibration = \"" + s.calibration + "\"\n";
   }
   write_file(dir / "gaitd.toml", c);
   return dir / "gaitd.toml";
@@ -868,9 +876,10 @@ TEST(GaitdVcanFaults, FloodAtBusSaturationIsCountedAndStridesGoOn) {
             << counter(d, "decode_errors") << ", counter_gaps (all sensors) " << gaps
             << ", samples (all sensors) " << samples
             << "; strides valid/invalid:" << strides_text.str() << "; n0 " << counters_of(d)
-            << "\nFIGURE flood: in the flood gaitd used " << cpu_flood << " s of CPU in "
-            << flood_wall_s << " s, the guest was idle " << idle_flood
-            << " s; net.core.rmem_default " << slurp("/proc/sys/net/core/rmem_default");
+            << "\nFIGURE flood: in the flood gaitd was charged " << cpu_flood
+            << " s of CPU (UML's tick accounting, not a measure) in " << flood_wall_s
+            << " s, the guest was idle " << idle_flood << " s; net.core.rmem_default "
+            << slurp("/proc/sys/net/core/rmem_default");
   {
     std::istringstream log(r.log());
     int shown = 0;
@@ -915,6 +924,193 @@ TEST(GaitdVcanFaults, FloodAtBusSaturationIsCountedAndStridesGoOn) {
   EXPECT_GE(sensors_with_strides, 5) << "gaitd stopped producing strides in the flood";
   EXPECT_GE(per["n0"].first, 3) << "node 0 gave too few valid strides";
   ASSERT_TRUE(r.gaitd->running()) << "gaitd died in the flood";
+}
+
+// ---------------------------------------------------------------------------------------
+// Scaling (issue 8): 1, 4 and 16 sensors on one bus and 64 on four, each at 200 Hz (two data
+// frames a sample and a status frame at 10 Hz: 410 frames/s a sensor), for the frames lost
+// and the guest's load as the sensors grow. Latency is measured on the host path
+// (bench/gaitd-load); a guest's clocks are no basis for it, nor for a process's CPU time: UML
+// charges its timer ticks in bursts (a 200 Hz sensor's gaitd was charged 24 % of the CPU with
+// the guest 83 % idle), so only the guest's idle time is reported. Run it alone with
+//   ctest --test-dir build/ci-vcan -R vcan.gaitd_load -V | grep FIGURE
+
+// VmRSS of a process, MB.
+double rss_mb(pid_t pid) {
+  std::istringstream in(slurp("/proc/" + std::to_string(pid) + "/status"));
+  for (std::string line; std::getline(in, line);) {
+    if (line.rfind("VmRSS:", 0) == 0)
+      return std::stod(line.substr(6)) / 1024.0;  // kB
+  }
+  return 0.0;
+}
+
+struct BusFrame {
+  double t_s;  // from the start of the walk
+  int bus;
+  can_frame k;
+};
+
+struct ScalingRow {
+  int sensors;
+  int buses;  // 16 sensors a bus at most (the native protocol's node ids)
+};
+
+void run_scaling_row(const ScalingRow& row) {
+  constexpr double kRate = 200.0, kWalkS = 6.0;
+  const std::vector<std::string> ifaces{
+      env_or("GAITD_VCAN_IF0", "vcan0"), env_or("GAITD_VCAN_IF1", "vcan1"),
+      env_or("GAITD_VCAN_IF2", "vcan2"), env_or("GAITD_VCAN_IF3", "vcan3")};
+  ASSERT_LE(row.buses, static_cast<int>(ifaces.size()));
+  ASSERT_LE(row.sensors, 16 * row.buses);
+  const std::string label = std::to_string(row.sensors) + " sensors on " +
+                            std::to_string(row.buses) + (row.buses == 1 ? " bus" : " buses");
+  Rig r(ifaces[0]);
+  // One gaitd-sim walk per bus (its own seed; the sensors' gait cycles staggered), as a
+  // candump log that this test then sends at its time stamps.
+  std::vector<SensorSpec> sensors;
+  std::vector<BusFrame> plan;
+  step(label + ": generating the walks");
+  for (int b = 0; b < row.buses; ++b) {
+    const int n_here = std::min(16, row.sensors - 16 * b);
+    const std::string log = r.dir / ("bus" + std::to_string(b) + ".log");
+    const std::string cal = r.dir / ("cal" + std::to_string(b) + ".json");
+    std::vector<std::string> args{GAITD_SIM_EXE,
+                                  "--speed",
+                                  "0",
+                                  "--rate",
+                                  std::to_string(kRate),
+                                  "--duration",
+                                  std::to_string(kWalkS),
+                                  "--seed",
+                                  std::to_string(1 + 100 * b),
+                                  "--candump",
+                                  log,
+                                  "--calibration-out",
+                                  cal};
+    for (int n = 0; n < n_here; ++n) {
+      const std::string name = "b" + std::to_string(b) + "n" + std::to_string(n);
+      args.push_back("--sensor");
+      args.push_back(name + ":" + std::to_string(n) + ":" + std::to_string(0.08 * n + 0.02 * b));
+      // gaitd-sim writes one calibration per unit, named after it when there are several.
+      const std::string cal_of =
+          n_here == 1 ? cal : r.dir / ("cal" + std::to_string(b) + "-" + name + ".json");
+      sensors.push_back({name, n, cal_of, kRate, ifaces[static_cast<std::size_t>(b)]});
+    }
+    Child gen(args, r.dir / "gen.log", r.dir / "gen.log");
+    ASSERT_EQ(gen.wait(), 0) << slurp(r.dir / "gen.log");
+    for (const TimedFrame& f : read_plan(log, [](double, int) { return true; }))
+      plan.push_back({f.t_s, b, f.k});
+  }
+  std::stable_sort(plan.begin(), plan.end(),
+                   [](const BusFrame& x, const BusFrame& y) { return x.t_s < y.t_s; });
+  ASSERT_GT(plan.size(), static_cast<std::size_t>(0.95 * kWalkS * row.sensors * 2 * kRate));
+
+  ASSERT_NO_FATAL_FAILURE(r.start_gaitd(sensors));
+  for (int b = 0; b < row.buses; ++b) {  // gaitd is up and every bus is quiet
+    const Json d = device_of(r.sock, "b" + std::to_string(b) + "n0");
+    ASSERT_EQ(counter(d, "frames"), 0u) << "bus " << b << " was not quiet: " << d.dump();
+  }
+  const pid_t gaitd_pid = peer_pid(r.watch->fd());
+  const std::uint64_t backlog0 = backlog_drops();
+
+  step(label + ": sending");
+  std::atomic<bool> sending{true};
+  std::uint64_t sent = 0;
+  double wall_s = 0.0, cpu_s = 0.0, idle_s = 0.0, rss = 0.0;
+  std::thread sender([&] {
+    std::vector<std::unique_ptr<RawCan>> can;
+    for (int b = 0; b < row.buses; ++b)
+      can.push_back(std::make_unique<RawCan>(ifaces[static_cast<std::size_t>(b)]));
+    std::vector<std::vector<can_frame>> batch(static_cast<std::size_t>(row.buses));
+    const double cpu0 = cpu_seconds(gaitd_pid), idle0 = idle_seconds();
+    const auto t0 = Clock::now();
+    std::size_t i = 0;
+    while (i < plan.size()) {
+      const double now = seconds_since(t0);
+      for (auto& bb : batch)
+        bb.clear();
+      for (; i < plan.size() && plan[i].t_s <= now; ++i)
+        batch[static_cast<std::size_t>(plan[i].bus)].push_back(plan[i].k);
+      for (int b = 0; b < row.buses; ++b) {
+        const auto& bb = batch[static_cast<std::size_t>(b)];
+        if (!bb.empty())
+          sent += can[static_cast<std::size_t>(b)]->send_many(bb.data(), bb.size());
+      }
+      std::this_thread::sleep_for(1ms);
+    }
+    wall_s = seconds_since(t0);
+    cpu_s = cpu_seconds(gaitd_pid) - cpu0;
+    idle_s = idle_seconds() - idle0;
+    rss = rss_mb(gaitd_pid);
+    sending = false;
+  });
+  const auto give_up = Clock::now() + 30s;
+  while (sending && Clock::now() < give_up)
+    r.watch->until([](const Json&) { return false; }, 200ms);
+  const bool finished = !sending;
+  sender.join();
+  ASSERT_TRUE(finished) << "the sender did not finish in time";
+
+  step(label + ": counting");
+  // gaitd has read everything when its frame counters stop moving; the last strides come
+  // end_still_s into the walk's last foot-flat.
+  std::uint64_t frames = 0, drops = 0, last = ~0ULL;
+  for (int k = 0; k < 50; ++k) {
+    r.watch->until([](const Json&) { return false; }, 200ms);
+    frames = drops = 0;
+    for (int b = 0; b < row.buses; ++b) {
+      const Json d = device_of(r.sock, "b" + std::to_string(b) + "n0");
+      frames += counter(d, "frames");
+      drops += counter(d, "drops");
+    }
+    if (frames == last)
+      break;
+    last = frames;
+  }
+  const std::uint64_t backlog = backlog_drops() - backlog0;
+  const Json status = query(r.sock, "?STATUS;", "STATUS");
+  std::uint64_t gaps = 0, decode_errors = 0;
+  for (const Json& dev : status["devices"]) {
+    gaps += counter(dev, "counter_gaps");
+    decode_errors += counter(dev, "decode_errors");
+  }
+  std::map<std::string, std::pair<int, int>> per;  // valid, invalid
+  for (const Json& st : r.watch->strides())
+    (st.value("valid", false) ? per[str(st, "device")].first : per[str(st, "device")].second)++;
+  int valid = 0, invalid = 0;
+  for (const auto& [dev, vi] : per) {
+    valid += vi.first;
+    invalid += vi.second;
+  }
+  const double fps = wall_s > 0 ? static_cast<double>(sent) / wall_s : 0.0;
+  std::cout << "FIGURE scaling: " << label << " at " << kRate << " Hz: " << sent
+            << " frames sent in " << wall_s << " s (" << fps << " frames/s), gaitd received "
+            << frames << ", kernel drops " << drops << " (socket queues), backlog drops " << backlog
+            << ", decode_errors " << decode_errors << ", counter_gaps " << gaps
+            << "; the guest busy " << wall_s - idle_s << " s of " << wall_s
+            << " (the sender, the kernel and gaitd), gaitd charged " << cpu_s
+            << " s (UML's tick accounting, not a measure); VmRSS " << rss
+            << " MB; strides valid/invalid " << valid << "/" << invalid
+            << ", sensors with a stride " << per.size() << " of " << row.sensors << std::endl;
+
+  EXPECT_EQ(sent, plan.size()) << "the sender could not send every frame";
+  // Every frame is accounted for: received, or counted as dropped.
+  EXPECT_EQ(frames + drops + backlog, sent) << status.dump();
+  // Every sensor gives strides when nothing was lost; with frames lost (a guest whose one CPU
+  // is saturated by the sender, the kernel and gaitd together) most still do.
+  const std::size_t want =
+      drops + backlog == 0 ? static_cast<std::size_t>(row.sensors) : (row.sensors + 1) / 2;
+  EXPECT_GE(per.size(), want) << "sensors without a stride";
+  ASSERT_TRUE(r.gaitd->running()) << "gaitd died";
+}
+
+TEST(GaitdVcanLoad, FramesAndCpuFromOneToSixtyFourSensorsOnFourBuses) {
+  const Deadline deadline(110);
+  for (const ScalingRow& row :
+       {ScalingRow{1, 1}, ScalingRow{4, 1}, ScalingRow{16, 1}, ScalingRow{64, 4}}) {
+    ASSERT_NO_FATAL_FAILURE(run_scaling_row(row));
+  }
 }
 
 }  // namespace

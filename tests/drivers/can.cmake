@@ -18,14 +18,15 @@ gaitd_add_test(test_drivers_socketcan
 #    without ASan: scripts/test.sh runs them from the ci-vcan preset (UBSan and libstdc++
 #    assertions), after the ASan + UBSan build has run everything else, the same driver code
 #    included (the host-side tests above).
-# gaitd_add_vcan_test(NAME TARGET): runs TARGET (a GoogleTest binary) on vcan.
+# gaitd_add_vcan_test(NAME TARGET [ARGS...]): runs TARGET (a GoogleTest binary) on vcan, with
+# ARGS (a --gtest_filter, say) after its own.
 function(gaitd_add_vcan_test name target)
   if(GAITD_ASAN)
     return()
   endif()
   add_test(NAME ${name}
            COMMAND ${PROJECT_SOURCE_DIR}/tests/vcan/run-vcan-test.sh $<TARGET_FILE:${target}>
-                   --gtest_color=no)
+                   --gtest_color=no ${ARGN})
   # One guest at a time: guests that share two cores slow each other's clocks and timers.
   set_tests_properties(${name} PROPERTIES LABELS vcan TIMEOUT 200 RUN_SERIAL ON ENVIRONMENT
     "GAITD_VCAN_WORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/vcan-runs;GAITD_VCAN_TIMEOUT=150")
