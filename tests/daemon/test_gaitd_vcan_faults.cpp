@@ -383,6 +383,14 @@ struct Rig {
   }
 };
 
+// The strides a watcher saw, per device: (valid, invalid).
+std::map<std::string, std::pair<int, int>> strides_by_device(const Watcher& w) {
+  std::map<std::string, std::pair<int, int>> per;
+  for (const Json& s : w.strides())
+    (s.value("valid", false) ? per[str(s, "device")].first : per[str(s, "device")].second)++;
+  return per;
+}
+
 // A valid stride after the fault, skipping (and printing) the invalid ones before it.
 void expect_strides_resume(Rig& r, const std::string& device, std::size_t strides_before,
                            const char* what) {
@@ -618,6 +626,24 @@ struct TimedFrame {
   can_frame k;
 };
 
+// gaitd-sim's arguments for a walk of duration_s written as fast as it can be computed into
+// the candump log `log`, with the units' calibration at `cal` (named after each unit when
+// there are several); the caller adds --sensor and the like.
+std::vector<std::string> walk_to_candump(const std::string& log, const std::string& cal,
+                                         double duration_s, double rate_hz = 200.0) {
+  return {GAITD_SIM_EXE,
+          "--speed",
+          "0",
+          "--rate",
+          std::to_string(rate_hz),
+          "--duration",
+          std::to_string(duration_s),
+          "--candump",
+          log,
+          "--calibration-out",
+          cal};
+}
+
 // The data frames of a candump log (gaitd-sim --candump), in time order, those `keep` wants.
 std::vector<TimedFrame> read_plan(const std::string& path,
                                   const std::function<bool(double t_s, int node)>& keep) {
@@ -656,9 +682,8 @@ TEST(GaitdVcanFaults, SensorSilentThenBackThenPowerCycled) {
   constexpr double kPauseAt = 5.0, kPauseFor = 2.0, kOffAt = 12.0;
   step("generating the walk");
   {
-    Child gen({GAITD_SIM_EXE, "--speed", "0", "--duration", "14", "--candump", r.dir / "walk.log",
-               "--calibration-out", r.dir / "cal.json"},
-              r.dir / "gen.log", r.dir / "gen.log");
+    Child gen(walk_to_candump(r.dir / "walk.log", r.dir / "cal.json", 14.0), r.dir / "gen.log",
+              r.dir / "gen.log");
     ASSERT_EQ(gen.wait(), 0) << slurp(r.dir / "gen.log");
   }
   const auto plan = read_plan(r.dir / "walk.log", [&](double t, int) {
@@ -758,17 +783,8 @@ TEST(GaitdVcanFaults, FloodAtBusSaturationIsCountedAndStridesGoOn) {
   constexpr int kNodes = 16;
   constexpr double kRate = 250.0, kFloodS = 4.0, kWalkS = 9.0;
   Rig r(env_or("GAITD_VCAN_IF0", "vcan0"));
-  std::vector<std::string> args{GAITD_SIM_EXE,
-                                "--speed",
-                                "0",
-                                "--rate",
-                                std::to_string(kRate),
-                                "--duration",
-                                std::to_string(kWalkS),
-                                "--candump",
-                                r.dir / "flood.log",
-                                "--calibration-out",
-                                r.dir / "cal.json"};
+  std::vector<std::string> args =
+      walk_to_candump(r.dir / "flood.log", r.dir / "cal.json", kWalkS, kRate);
   for (int n = 0; n < kNodes; ++n) {
     args.push_back("--sensor");
     args.push_back("n" + std::to_string(n) + ":" + std::to_string(n) + ":" +
@@ -858,9 +874,7 @@ TEST(GaitdVcanFaults, FloodAtBusSaturationIsCountedAndStridesGoOn) {
   const Json status = query(r.sock, "?STATUS;", "STATUS");
   const std::uint64_t frames = counter(d, "frames"), drops = counter(d, "drops");
 
-  std::map<std::string, std::pair<int, int>> per;  // valid, invalid
-  for (const Json& s : r.watch->strides())
-    (s.value("valid", false) ? per[str(s, "device")].first : per[str(s, "device")].second)++;
+  auto per = strides_by_device(*r.watch);  // valid, invalid
   std::ostringstream strides_text;
   for (const auto& [dev, vi] : per)
     strides_text << " " << dev << " " << vi.first << "/" << vi.second;
@@ -975,19 +989,8 @@ void run_scaling_row(const ScalingRow& row) {
     const int n_here = std::min(16, row.sensors - 16 * b);
     const std::string log = r.dir / ("bus" + std::to_string(b) + ".log");
     const std::string cal = r.dir / ("cal" + std::to_string(b) + ".json");
-    std::vector<std::string> args{GAITD_SIM_EXE,
-                                  "--speed",
-                                  "0",
-                                  "--rate",
-                                  std::to_string(kRate),
-                                  "--duration",
-                                  std::to_string(kWalkS),
-                                  "--seed",
-                                  std::to_string(1 + 100 * b),
-                                  "--candump",
-                                  log,
-                                  "--calibration-out",
-                                  cal};
+    std::vector<std::string> args = walk_to_candump(log, cal, kWalkS, kRate);
+    args.insert(args.end(), {"--seed", std::to_string(1 + 100 * b)});
     for (int n = 0; n < n_here; ++n) {
       const std::string name = "b" + std::to_string(b) + "n" + std::to_string(n);
       args.push_back("--sensor");
@@ -1075,9 +1078,7 @@ void run_scaling_row(const ScalingRow& row) {
     gaps += counter(dev, "counter_gaps");
     decode_errors += counter(dev, "decode_errors");
   }
-  std::map<std::string, std::pair<int, int>> per;  // valid, invalid
-  for (const Json& st : r.watch->strides())
-    (st.value("valid", false) ? per[str(st, "device")].first : per[str(st, "device")].second)++;
+  auto per = strides_by_device(*r.watch);  // valid, invalid
   int valid = 0, invalid = 0;
   for (const auto& [dev, vi] : per) {
     valid += vi.first;
