@@ -77,6 +77,30 @@ void BM_FloorFirstOrderStep(benchmark::State& state) {
 }
 BENCHMARK(BM_FloorFirstOrderStep);
 
+// Not the goal's floor but a gauge of the core it runs on: the same step for eight
+// independent attitudes at once (eight sensors), per step. The floor above is one chain of
+// dependent latencies and runs at the same speed whether or not the core's other hardware
+// thread is busy; this one, like the estimator, is bound by how many instructions the core
+// completes, and slows down with it. The estimator's ratio to this gauge stays put when the
+// core is shared; its ratio to the floor does not (docs/performance.md).
+void BM_FloorFirstOrderStepEightChains(benchmark::State& state) {
+  constexpr std::size_t kChains = 8;
+  Quaternion q[kChains];
+  Eigen::Vector3d w[kChains];
+  for (std::size_t i = 0; i < kChains; ++i)
+    w[i] = Eigen::Vector3d(0.1 + 0.01 * static_cast<double>(i), 2.0, -0.3);
+  const double dt = 1.0 / 200.0;
+  for (auto _ : state) {
+    for (std::size_t i = 0; i < kChains; ++i) {
+      const Quaternion dq = q[i] * Quaternion{0.0, w[i]};
+      q[i] = normalized(Quaternion{q[i].q0 + 0.5 * dt * dq.q0, q[i].e + 0.5 * dt * dq.e});
+    }
+    benchmark::DoNotOptimize(q);
+  }
+  per_sample(state, kChains);
+}
+BENCHMARK(BM_FloorFirstOrderStepEightChains);
+
 // One exact propagation step, eq. (3).
 void BM_PropagateExact(benchmark::State& state) {
   Quaternion q = Quaternion::identity();
