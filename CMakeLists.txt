@@ -17,7 +17,22 @@ set(GAITD_SANITIZERS "address,undefined" CACHE STRING
     User-Mode Linux, where ASan cannot map its shadow memory: the ci-vcan preset)")
 option(GAITD_BUILD_BENCH "Build the Google Benchmark benchmarks in bench/" ON)
 option(GAITD_FUZZ "Build the libFuzzer targets in tests/fuzz/ (clang; the fuzz preset)" OFF)
+set(GAITD_MARCH "" CACHE STRING
+    "Build for a CPU family: -march=GAITD_MARCH (native, x86-64-v3, ...). Empty: the compiler's
+    portable default. Faster where it allows AVX2 and FMA (docs/performance.md), and the binary
+    then runs only on such CPUs")
 include(CTest)  # BUILD_TESTING, ON by default
+
+if(GAITD_MARCH)
+  include(CheckCXXCompilerFlag)
+  string(MAKE_C_IDENTIFIER "GAITD_MARCH_OK_${GAITD_MARCH}" march_ok)
+  check_cxx_compiler_flag("-march=${GAITD_MARCH}" ${march_ok})
+  if(NOT ${march_ok})
+    message(FATAL_ERROR "GAITD_MARCH=${GAITD_MARCH}: the compiler does not accept -march=${GAITD_MARCH}")
+  endif()
+  add_compile_options(-march=${GAITD_MARCH})
+  message(STATUS "gaitd: built for -march=${GAITD_MARCH}")
+endif()
 
 # Warnings for the project's own targets (dependencies are included as system headers).
 # Not -Wnull-dereference: after inlining it fires inside Boost.Asio's own headers.
