@@ -391,6 +391,15 @@ std::map<std::string, std::pair<int, int>> strides_by_device(const Watcher& w) {
   return per;
 }
 
+// The watcher keeps reading (strides, DEVICE lines) while a sender thread runs, for at most
+// `limit`; true when the sender had finished (sending false) by then.
+bool watch_while_sending(Watcher& w, const std::atomic<bool>& sending, std::chrono::seconds limit) {
+  const auto give_up = Clock::now() + limit;
+  while (sending && Clock::now() < give_up)
+    w.until([](const Json&) { return false; }, 200ms);
+  return !sending;
+}
+
 // A valid stride after the fault, skipping (and printing) the invalid ones before it.
 void expect_strides_resume(Rig& r, const std::string& device, std::size_t strides_before,
                            const char* what) {
@@ -853,10 +862,7 @@ TEST(GaitdVcanFaults, FloodAtBusSaturationIsCountedAndStridesGoOn) {
     sending = false;
   });
   // Strides meanwhile, from every sensor.
-  const auto give_up = Clock::now() + 40s;
-  while (sending && Clock::now() < give_up)
-    r.watch->until([](const Json&) { return false; }, 200ms);
-  const bool finished = !sending;
+  const bool finished = watch_while_sending(*r.watch, sending, 40s);
   sender.join();
   ASSERT_TRUE(finished) << "the sender did not finish in time";
   step("counting");
@@ -1048,10 +1054,7 @@ void run_scaling_row(const ScalingRow& row) {
     rss = rss_mb(gaitd_pid);
     sending = false;
   });
-  const auto give_up = Clock::now() + 30s;
-  while (sending && Clock::now() < give_up)
-    r.watch->until([](const Json&) { return false; }, 200ms);
-  const bool finished = !sending;
+  const bool finished = watch_while_sending(*r.watch, sending, 30s);
   sender.join();
   ASSERT_TRUE(finished) << "the sender did not finish in time";
 
