@@ -63,14 +63,19 @@ void per_sample(benchmark::State& state, std::size_t n) {
                                                      benchmark::Counter::kInvert);
 }
 
-// The floor: a bare first-order quaternion step, q ← normalise(q + ½ q ⊗ [0, ω] dt).
+// The floor's step: a bare first-order quaternion step, q ← normalise(q + ½ q ⊗ [0, ω] dt).
+inline Quaternion floor_step(const Quaternion& q, const Eigen::Vector3d& w, double dt) {
+  const Quaternion dq = q * Quaternion{0.0, w};
+  return normalized(Quaternion{q.q0 + 0.5 * dt * dq.q0, q.e + 0.5 * dt * dq.e});
+}
+
+// The floor: one attitude, step after step.
 void BM_FloorFirstOrderStep(benchmark::State& state) {
   Quaternion q = Quaternion::identity();
   const Eigen::Vector3d w(0.1, 2.0, -0.3);
   const double dt = 1.0 / 200.0;
   for (auto _ : state) {
-    const Quaternion dq = q * Quaternion{0.0, w};
-    q = normalized(Quaternion{q.q0 + 0.5 * dt * dq.q0, q.e + 0.5 * dt * dq.e});
+    q = floor_step(q, w, dt);
     benchmark::DoNotOptimize(q);
   }
   per_sample(state, 1);
@@ -91,10 +96,8 @@ void BM_FloorFirstOrderStepEightChains(benchmark::State& state) {
     w[i] = Eigen::Vector3d(0.1 + 0.01 * static_cast<double>(i), 2.0, -0.3);
   const double dt = 1.0 / 200.0;
   for (auto _ : state) {
-    for (std::size_t i = 0; i < kChains; ++i) {
-      const Quaternion dq = q[i] * Quaternion{0.0, w[i]};
-      q[i] = normalized(Quaternion{q[i].q0 + 0.5 * dt * dq.q0, q[i].e + 0.5 * dt * dq.e});
-    }
+    for (std::size_t i = 0; i < kChains; ++i)
+      q[i] = floor_step(q[i], w[i], dt);
     benchmark::DoNotOptimize(q);
   }
   per_sample(state, kChains);
