@@ -48,7 +48,11 @@ OfflinePipeline::OfflinePipeline(est::EstimatorSettings settings, est::Calibrati
 }
 
 void OfflinePipeline::feed(const est::RawSample& raw) {
-  deliver(estimator_.feed_with([&](est::ImuSample& s) { calibrator_.apply(raw, s); }));
+  const est::StrideEstimator::Output out =
+      estimator_.feed_with([&](est::ImuSample& s) { calibrator_.apply(raw, s); });
+  // Most samples complete nothing.
+  if (!out.strides.empty() || !out.early.empty() || !out.trajectory.empty())
+    deliver(out);
 }
 
 void OfflinePipeline::finish() {
