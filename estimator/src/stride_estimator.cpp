@@ -135,6 +135,8 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
   seg_.reserve(max_seg_n_ + end_n_ + 1);
   xr_.reserve(seg_.capacity());
   pv_.reserve(seg_.capacity());
+  ar_.reserve(seg_.capacity());
+  rho_.reserve(seg_.capacity());
   rr_.reserve(seg_.capacity());
   bounds_.reserve(static_cast<std::size_t>(s_.cycles_per_update));
   recent_.reset(preroll_n_ + 2);  // add_to_stance holds at most preroll_n_ + 2
@@ -772,6 +774,18 @@ void StrideEstimator::end_interval(std::size_t onset) {
   const Eigen::Vector3d g_r(0.0, 0.0, s_.gravity_mps2);
   pv_.resize(m + 1);
   rr_.resize(m + 1);
+  // When the correction is a small angle, as it nearly always is, a_k (eq. 5) is formed for
+  // every k first, in a loop of its own that the compiler takes two samples at a time
+  // (SlerpFromIdentity::rotate_to_ref_many); ρ_k is rho_of(k), for an interval of non-zero
+  // length without a time discontinuity.
+  const bool slerp_small = s_.slerp && slerp_path.small() && span > 0.0 && !clamp_rho;
+  if (slerp_small) {
+    ar_.resize(m + 1);
+    rho_.resize(m + 1);
+    for (std::size_t k = 0; k <= m; ++k)
+      rho_[k] = (seg_[k].s.t_s - t0) * inv_span;
+    slerp_path.rotate_to_ref_many(rho_.data(), xr_.data(), g_r, ar_.data(), m + 1);
+  }
   Eigen::Vector3d v_end = Eigen::Vector3d::Zero();  // v'_M
   {
     Eigen::Vector3d a_prev = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();
@@ -779,12 +793,15 @@ void StrideEstimator::end_interval(std::size_t onset) {
     double rho_prev = 0.0, r = 0.0;
     for (std::size_t k = 0; k <= m; ++k) {
       const Buffered& bk = seg_[k];
-      const double rho = rho_of(k);
+      const double rho = slerp_small ? rho_[k] : rho_of(k);
       // A(q^u_k)ᵀ = A(q_k)ᵀ A(q^i_k)ᵀ: x_k = A(q_k)ᵀ f_k was formed as the sample was
       // propagated, and two rotations cost less than forming q^u_k, which is formed only
       // where it is read (qu_at).
       const Eigen::Vector3d& fk_r = xr_[k];
-      const Eigen::Vector3d a = (s_.slerp ? rotate_to_ref(slerp_path.at(rho), fk_r) : fk_r) - g_r;
+      const Eigen::Vector3d a =
+          slerp_small
+              ? ar_[k]
+              : Eigen::Vector3d((s_.slerp ? rotate_to_ref(slerp_path.at(rho), fk_r) : fk_r) - g_r);
       if (k > 0) {
         const double half_t = 0.5 * step_s(bk.s.t_s, seg_[k - 1].s.t_s);
         const Eigen::Vector3d v_prev = v;

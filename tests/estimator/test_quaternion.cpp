@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <vector>
 
 namespace gaitd::est {
 namespace {
@@ -155,6 +156,38 @@ TEST(Slerp, FromIdentityForManyRhoEqualsSlerp) {
       EXPECT_LT((a.coeffs() - b.coeffs()).norm(), 1e-15) << angle << " " << rho;
     }
   }
+}
+
+// The end_interval loop's form of A(q^i(ρ))ᵀ x - g: the same bits as one rotation at a time
+// (where the compiler may fuse multiplies and adds, -march with FMA, to the last bits).
+TEST(Slerp, RotateToRefManyEqualsOneAtATime) {
+#ifdef __FMA__
+  constexpr double kTol = 1e-14;
+#else
+  constexpr double kTol = 0.0;
+#endif
+  std::mt19937_64 rng(12);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  const Eigen::Vector3d g(0.0, 0.0, 9.81);
+  for (int i = 0; i < 100; ++i) {
+    const double angle = 2e-3 * i;  // up to 0.198 rad: small() holds for all of them
+    const Quaternion qe = exp_rotation(random_vec(rng, 1.0).normalized() * angle);
+    const SlerpFromIdentity path(i % 2 == 0 ? qe : -qe);
+    ASSERT_TRUE(path.small()) << angle;
+    std::vector<double> rho(37);
+    std::vector<Eigen::Vector3d> x(rho.size()), y(rho.size());
+    for (std::size_t k = 0; k < rho.size(); ++k) {
+      rho[k] = k == 0 ? 0.0 : k + 1 == rho.size() ? 1.0 : unit(rng);
+      x[k] = random_vec(rng, 30.0);
+    }
+    path.rotate_to_ref_many(rho.data(), x.data(), g, y.data(), rho.size());
+    for (std::size_t k = 0; k < rho.size(); ++k) {
+      const Eigen::Vector3d one = rotate_to_ref(path.at(rho[k]), x[k]) - g;
+      EXPECT_LE((y[k] - one).cwiseAbs().maxCoeff(), kTol) << angle << " " << rho[k];
+    }
+  }
+  // A correction beyond the series (about 11.4°) is not taken by the loop.
+  EXPECT_FALSE(SlerpFromIdentity(exp_rotation(Eigen::Vector3d(0.0, 0.0, 0.2))).small());
 }
 
 TEST(Slerp, HitsBothEnds) {

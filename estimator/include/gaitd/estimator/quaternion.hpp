@@ -221,6 +221,30 @@ class SlerpFromIdentity {
       return {cos_small(x2), rho * sinc_small(x2) * e_};
     return {std::cos(x), rho * sinc(x) * e_};
   }
+  // Whether at(ρ) takes its series for every ρ in [0, 1] (with a margin for ρ a few rounding
+  // units above 1, as (t_M - t_0) / (t_M - t_0) may be).
+  bool small() const { return omega_ * omega_ <= 0.99 * kSmallAngleSq; }
+  // y_k = rotate_to_ref(at(ρ_k), x_k) - g for k < n, when small(): at()'s series and
+  // rotate_to_ref written out, the same operations in the same order and so the same bits,
+  // in a loop with no branch and no call, which the compiler takes two samples at a time.
+  void rotate_to_ref_many(const double* rho, const Eigen::Vector3d* x, const Eigen::Vector3d& g,
+                          Eigen::Vector3d* y, std::size_t n) const {
+    const double ex = e_.x(), ey = e_.y(), ez = e_.z(), om = omega_;
+    const double gx = g.x(), gy = g.y(), gz = g.z();
+    for (std::size_t k = 0; k < n; ++k) {
+      const double r = rho[k];
+      const double xa = r * om;
+      const double x2 = xa * xa;
+      const double q0 = cos_small(x2), sr = r * sinc_small(x2);
+      const double qx = sr * ex, qy = sr * ey, qz = sr * ez;
+      const double vx = x[k].x(), vy = x[k].y(), vz = x[k].z();
+      const double tx = 2.0 * (qy * vz - qz * vy), ty = 2.0 * (qz * vx - qx * vz),
+                   tz = 2.0 * (qx * vy - qy * vx);
+      const double cx = qy * tz - qz * ty, cy = qz * tx - qx * tz, cz = qx * ty - qy * tx;
+      y[k] =
+          Eigen::Vector3d(vx + q0 * tx + cx - gx, vy + q0 * ty + cy - gy, vz + q0 * tz + cz - gz);
+    }
+  }
 
  private:
   double omega_ = 0.0;   // Ω, half the rotation angle of q^e, rad

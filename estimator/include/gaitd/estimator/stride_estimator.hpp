@@ -434,6 +434,8 @@ class StrideEstimator {
   // Work arrays for end_interval (kept to avoid allocations per stride).
   std::vector<Eigen::Vector3d> pv_;  // P'_k: the position before the velocity's drift is removed
   std::vector<double> rr_;           // R_k: the integral of ρ (p_k = P'_k - R_k v'_M)
+  std::vector<Eigen::Vector3d> ar_;  // a_k of eq. (5), when the SLERP is a small angle
+  std::vector<double> rho_;          // ρ_k, for ar_
   struct Bounds {
     std::size_t start, heel_off, end_time, end_state;
   };
