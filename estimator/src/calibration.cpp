@@ -95,11 +95,10 @@ CalibrationPoint CalibrationTable::at(double temp_c, bool* out_of_range) const {
   return lerp(*lo, *hi, t);
 }
 
-Calibrator::Calibrator(CalibrationTable table) : table_(std::move(table)) {}
+Calibrator::Calibrator(CalibrationTable table)
+    : table_(std::move(table)), several_points_(table_.points().size() > 1) {}
 
 void Calibrator::update_cache(double temp_c) {
-  if (cache_valid_ && temp_c == cache_temp_c_)
-    return;
   const CalibrationPoint p = table_.at(temp_c, &cache_out_of_range_);
   gyro_inv_ = p.gyro_scale.inverse();
   gyro_bias_ = p.gyro_bias;
@@ -116,11 +115,12 @@ void Calibrator::apply(const RawSample& raw, ImuSample& s) {
   if (!raw.has_temp || !std::isfinite(raw.temp_c)) {
     // Without a temperature the table is used at its reference temperature (25 °C, clamped).
     temp = std::clamp(25.0, table_.min_temp_c(), table_.max_temp_c());
-    if (table_.points().size() > 1)
+    if (several_points_)
       s.flags |= kTempUnknown;
   }
-  update_cache(temp);
-  if (cache_out_of_range_ && table_.points().size() > 1)
+  if (!cache_valid_ || temp != cache_temp_c_)
+    update_cache(temp);
+  if (cache_out_of_range_ && several_points_)
     s.flags |= kTempOutOfRange;
   s.temp_c = temp;
   // Inverse of eq. (10): ω = K_g^-1 (v_g - o_g), a = K_a^-1 (v_a - o_a).

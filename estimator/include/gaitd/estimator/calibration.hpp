@@ -72,9 +72,10 @@ class Calibrator {
   const CalibrationTable& table() const { return table_; }
 
  private:
-  void update_cache(double temp_c);
+  void update_cache(double temp_c);  // for a temperature other than the cached one
 
   CalibrationTable table_;
+  bool several_points_ = false;  // table_ has more than one temperature point
   bool cache_valid_ = false;
   double cache_temp_c_ = 0.0;
   bool cache_out_of_range_ = false;
