@@ -151,18 +151,14 @@ std::optional<LabelledSample> ShoeDetector::push(const ImuSample& s) {
   return LabelledSample{*v.sample, v.still, v.statistic};
 }
 
-// The storage after the window; when the storage is used up, the window is moved to its
-// front first.
-ImuSample& ShoeDetector::slot() {
-  if (first_ + n_ == buf_.size()) {
-    std::copy(buf_.begin() + static_cast<std::ptrdiff_t>(first_),
-              buf_.begin() + static_cast<std::ptrdiff_t>(first_ + n_), buf_.begin());
-    std::copy(gyro_term_.begin() + static_cast<std::ptrdiff_t>(first_),
-              gyro_term_.begin() + static_cast<std::ptrdiff_t>(first_ + n_), gyro_term_.begin());
-    first_ = 0;
-    fresh_ = true;
-  }
-  return buf_[first_ + n_];
+// The storage is used up (slot()): the window moves to its front.
+void ShoeDetector::move_window_to_front() {
+  std::copy(buf_.begin() + static_cast<std::ptrdiff_t>(first_),
+            buf_.begin() + static_cast<std::ptrdiff_t>(first_ + n_), buf_.begin());
+  std::copy(gyro_term_.begin() + static_cast<std::ptrdiff_t>(first_),
+            gyro_term_.begin() + static_cast<std::ptrdiff_t>(first_ + n_), gyro_term_.begin());
+  first_ = 0;
+  fresh_ = true;
 }
 
 LabelView ShoeDetector::push_slot() {

@@ -101,12 +101,19 @@ class ShoeDetector {
   // The estimator's path: slot() is where the next sample goes (written by the caller),
   // push_slot() takes it in. Its label carries no statistic (NaN): push_view() and push()
   // compute it, for tuning; the label is the same.
-  ImuSample& slot();
+  // The storage after the window; when the storage is used up, the window is moved to its
+  // front first.
+  ImuSample& slot() {
+    if (first_ + n_ == buf_.size())
+      move_window_to_front();
+    return buf_[first_ + n_];
+  }
   LabelView push_slot();
   std::vector<LabelledSample> flush();
   void set_gyro_bias(const Eigen::Vector3d& b);
 
  private:
+  void move_window_to_front();
   LabelledSample label(std::size_t centre) const;
   double statistic_whole_window() const;
   bool still_whole_window() const;
