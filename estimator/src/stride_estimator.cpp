@@ -520,7 +520,6 @@ void StrideEstimator::append_propagated(const ImuSample& s, std::uint64_t index)
   if (index % kRenormalizeEvery == 0)
     q = renormalized(q);
   seg_.emplace_back(s, index, q);
-  xr_.push_back(rotate_to_ref(q, gain_int_ * s.f_b));
   live_.att.q = q;  // its Euler angles when read
   live_euler_stale_ = true;
   live_from_att_ = false;
@@ -528,6 +527,14 @@ void StrideEstimator::append_propagated(const ImuSample& s, std::uint64_t index)
   live_.moving = true;
   live_.known = true;
   seg_reasons_ |= reasons_of(s.flags);
+}
+
+// x_k = A(q_k)ᵀ f_k (eq. 5 before the SLERP) for the samples propagated since the last call:
+// formed here, where the interval's samples are read, in a loop of independent steps, rather
+// than at the end of each propagation step (where it lengthened each sample's chain).
+void StrideEstimator::fill_xr() {
+  for (std::size_t k = xr_.size(); k < seg_.size(); ++k)
+    xr_.push_back(rotate_to_ref(seg_[k].q, gain_int_ * seg_[k].s.f_b));
 }
 
 void StrideEstimator::on_sample_in_motion(const ImuSample& s, std::uint64_t index, bool still) {
@@ -593,6 +600,7 @@ void StrideEstimator::on_sample_in_motion(const ImuSample& s, std::uint64_t inde
 //      p_M = P_0 + b×P_1 + ½ b×(b×P_2),  P_n = Σ_k w_k τ_k^n x_k.
 void StrideEstimator::make_early(std::size_t onset) {
   early_done_ = true;
+  fill_xr();
   const std::size_t m = seg_.size() - 1;
   const Buffered& b0 = seg_.front();
   const Buffered& bm = seg_[m];
@@ -714,6 +722,7 @@ void StrideEstimator::drop_interval() {
 // there, so that the SLERP spreads only the drift, not the last rotation of the foot as it
 // settles, and null velocity holds there exactly.
 void StrideEstimator::end_interval(std::size_t onset) {
+  fill_xr();
   const std::size_t m = seg_.size() - 1;
   const Buffered& b0 = seg_.front();
   const double t0 = b0.s.t_s;
@@ -794,9 +803,9 @@ void StrideEstimator::end_interval(std::size_t onset) {
     for (std::size_t k = 0; k <= m; ++k) {
       const Buffered& bk = seg_[k];
       const double rho = slerp_small ? rho_[k] : rho_of(k);
-      // A(q^u_k)ᵀ = A(q_k)ᵀ A(q^i_k)ᵀ: x_k = A(q_k)ᵀ f_k was formed as the sample was
-      // propagated, and two rotations cost less than forming q^u_k, which is formed only
-      // where it is read (qu_at).
+      // A(q^u_k)ᵀ = A(q_k)ᵀ A(q^i_k)ᵀ: x_k = A(q_k)ᵀ f_k was formed by fill_xr, and two
+      // rotations cost less than forming q^u_k, which is formed only where it is read
+      // (qu_at).
       const Eigen::Vector3d& fk_r = xr_[k];
       const Eigen::Vector3d a =
           slerp_small

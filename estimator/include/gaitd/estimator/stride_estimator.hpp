@@ -270,6 +270,7 @@ class StrideEstimator {
   double step_s(double t1, double t0) const { return std::clamp(t1 - t0, 0.0, s_.max_swing_s); }
   void process(const ImuSample& sample, bool still);
   void check_sample(ImuSample& s);
+  void fill_xr();
   void on_still_in_stance(const ImuSample& s, std::uint64_t index);
   void on_moving_in_stance(const ImuSample& s, std::uint64_t index);
   void on_sample_in_motion(const ImuSample& s, std::uint64_t index, bool still);
@@ -416,9 +417,9 @@ class StrideEstimator {
   // Integration interval: k = 0 .. current, bounded by max_seg_n_.
   std::vector<Buffered> seg_;
   // The specific force of seg_[k] in R along its propagated attitude, x_k = A(q_k)ᵀ (gain
-  // f_b,k), before the SLERP correction: formed once as the sample is propagated, read by
-  // eq. (5) in end_interval and by make_early. Kept beside seg_ (same indices), so that the
-  // foot-flat's buffers do not carry it.
+  // f_b,k), before the SLERP correction: formed once, by fill_xr, for eq. (5) in end_interval
+  // and for make_early. Kept beside seg_ (same indices), so that the foot-flat's buffers do
+  // not carry it; it may trail seg_ until fill_xr.
   std::vector<Eigen::Vector3d> xr_;
   std::uint32_t seg_reasons_ = 0;
   std::size_t heel_off_k_ = 0;               // index in seg_ of the detected heel-off
