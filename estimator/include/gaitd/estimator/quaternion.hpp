@@ -45,15 +45,21 @@ inline double sinc(double x) {
 // cos(x) and sin(x)/x for a small angle, from x² alone (no square root, no libm): their
 // Taylor series to the x⁸ terms. For x² ≤ kSmallAngleSq (|x| ≤ 0.1 rad) the first term left
 // out is below 3e-17, a quarter of the rounding unit of 1: the results are those of std::cos
-// and std::sin(x)/x to the last bit or two. A strap-down step turns the foot by
-// |ω| T / 2 ≈ 0.025 rad at 10 rad/s and 200 Hz, so every step in a walk is on this path.
+// and std::sin(x)/x to the last bit or two. The series is summed in halves, (c0 + c1 y) +
+// y² ((c2 + c3 y) + c4 y²) with y = x² (Estrin's scheme), not by Horner's rule: three
+// dependent multiply-adds instead of four, which shortens each propagation step's chain. A
+// strap-down step turns the foot by |ω| T / 2 ≈ 0.025 rad at 10 rad/s and 200 Hz, so every step in
+// a walk is on this path.
 inline constexpr double kSmallAngleSq = 0.01;
 inline double cos_small(double x2) {
-  return 1.0 + x2 * (-1.0 / 2.0 + x2 * (1.0 / 24.0 + x2 * (-1.0 / 720.0 + x2 * (1.0 / 40320.0))));
+  const double x4 = x2 * x2;
+  return (1.0 + x2 * (-1.0 / 2.0)) +
+         x4 * ((1.0 / 24.0 + x2 * (-1.0 / 720.0)) + x4 * (1.0 / 40320.0));
 }
 inline double sinc_small(double x2) {
-  return 1.0 +
-         x2 * (-1.0 / 6.0 + x2 * (1.0 / 120.0 + x2 * (-1.0 / 5040.0 + x2 * (1.0 / 362880.0))));
+  const double x4 = x2 * x2;
+  return (1.0 + x2 * (-1.0 / 6.0)) +
+         x4 * ((1.0 / 120.0 + x2 * (-1.0 / 5040.0)) + x4 * (1.0 / 362880.0));
 }
 
 // Eq. (12): q_a ⊗ q_b = [q_a q_b - e_a·e_b, q_a e_b + q_b e_a + e_a × e_b].
