@@ -139,12 +139,21 @@ inline Quaternion from_axis_angle(const Eigen::Vector3d& u, double theta) {
 
 // exp of a rotation vector φ (rad): the unit quaternion turning by |φ| about φ/|φ|,
 // [cos(|φ|/2), sinc(|φ|/2) φ/2]. Exact at all angles; at φ → 0 it tends to the identity
-// without a division by zero. Below |φ| = 0.2 rad it is evaluated by the series.
+// without a division by zero. Below |φ| = 0.2 rad (|φ|/2 within kSmallAngleSq) it is
+// evaluated by the series of cos_small and ½ sinc_small written in y = |φ|² = 4 (|φ|/2)²
+// (the coefficients divided by powers of 4), which saves the product by ¼ and by ½ on the
+// propagation's chain.
 inline Quaternion exp_rotation(const Eigen::Vector3d& phi) {
-  const double h2 = 0.25 * phi.squaredNorm();  // (|φ|/2)²
-  if (h2 <= kSmallAngleSq)
-    return {cos_small(h2), 0.5 * sinc_small(h2) * phi};
-  const double a = std::sqrt(h2);
+  const double y = phi.squaredNorm();  // |φ|² = 4 (|φ|/2)²
+  if (y <= 4.0 * kSmallAngleSq) {
+    const double y2 = y * y;
+    const double c = (1.0 - y * (1.0 / 8.0)) +
+                     y2 * ((1.0 / 384.0 - y * (1.0 / 46080.0)) + y2 * (1.0 / 10321920.0));
+    const double s = (0.5 - y * (1.0 / 48.0)) +
+                     y2 * ((1.0 / 3840.0 - y * (1.0 / 645120.0)) + y2 * (1.0 / 185794560.0));
+    return {c, s * phi};
+  }
+  const double a = 0.5 * std::sqrt(y);
   return {std::cos(a), 0.5 * sinc(a) * phi};
 }
 
