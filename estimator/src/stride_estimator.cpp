@@ -785,14 +785,14 @@ void StrideEstimator::end_interval(std::size_t onset) {
   rr_.resize(m + 1);
   // When the correction is a small angle, as it nearly always is, a_k (eq. 5) is formed for
   // every k first, in a loop of its own that the compiler takes two samples at a time
-  // (SlerpFromIdentity::rotate_to_ref_many); ρ_k is rho_of(k), for an interval of non-zero
-  // length without a time discontinuity.
-  const bool slerp_small = s_.slerp && slerp_path.small() && span > 0.0 && !clamp_rho;
+  // (SlerpFromIdentity::rotate_to_ref_many), which small() allows for every ρ_k = rho_of(k)
+  // in [0, 1].
+  const bool slerp_small = s_.slerp && slerp_path.small();
   if (slerp_small) {
     ar_.resize(m + 1);
     rho_.resize(m + 1);
     for (std::size_t k = 0; k <= m; ++k)
-      rho_[k] = (seg_[k].s.t_s - t0) * inv_span;
+      rho_[k] = rho_of(k);
     slerp_path.rotate_to_ref_many(rho_.data(), xr_.data(), g_r, ar_.data(), m + 1);
   }
   Eigen::Vector3d v_end = Eigen::Vector3d::Zero();  // v'_M
