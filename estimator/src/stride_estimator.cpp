@@ -420,8 +420,7 @@ void StrideEstimator::start_motion() {
     emit_stance_point(k0);  // k = 0 belongs to the foot-flat
   k0.q = q0;
   seg_.push_back(k0);
-  xr_.clear();
-  xr_.push_back(rotate_to_ref(q0, gain_int_ * k0.s.f_b));
+  xr_.clear();  // fill_xr forms x_k from k = 0
   early_done_ = false;
   for (std::size_t i = first + 1; i < recent_.size(); ++i)
     append_propagated(recent_[i].b.s, recent_[i].b.index);
