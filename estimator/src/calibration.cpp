@@ -126,9 +126,12 @@ void Calibrator::apply(const RawSample& raw, ImuSample& s) {
   // Inverse of eq. (10): ω = K_g^-1 (v_g - o_g), a = K_a^-1 (v_a - o_a).
   s.omega_b = gyro_inv_ * (raw.gyro - gyro_bias_);
   s.f_b = accel_inv_ * (raw.accel - accel_bias_);
-  if (!std::isfinite(raw.t_s) || !s.omega_b.allFinite() || !s.f_b.allFinite()) {
+  // x·0 is 0 for a finite x and NaN for an infinity or a NaN, so the sum is NaN exactly when
+  // one of the seven is not finite: one test instead of seven (IEEE arithmetic, as everywhere
+  // in the estimator: no -ffast-math, which would take x·0 for 0).
+  const double zero = raw.t_s * 0.0 + ((s.omega_b * 0.0).sum() + (s.f_b * 0.0).sum());
+  if (zero != zero)
     s.flags |= kNonFinite;
-  }
 }
 
 }  // namespace gaitd::est

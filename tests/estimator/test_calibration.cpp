@@ -106,6 +106,29 @@ TEST(Calibration, NonFiniteInputIsFlaggedNotThrown) {
   EXPECT_NE(s.flags & kNonFinite, 0u);
 }
 
+// Each of the seven values (time, three rates, three forces) alone, as a NaN and as either
+// infinity; and finite values however large (or negative, or -0) are not flagged.
+TEST(Calibration, EachNonFiniteValueIsFlaggedAndNoFiniteOne) {
+  Calibrator cal(three_points());
+  const double inf = std::numeric_limits<double>::infinity();
+  for (const double bad : {std::numeric_limits<double>::quiet_NaN(), inf, -inf}) {
+    for (int i = 0; i < 7; ++i) {
+      RawSample r = raw_at(25.0, Eigen::Vector3d(0.1, -0.2, 0.3), Eigen::Vector3d(1, 2, 9.8));
+      if (i == 0)
+        r.t_s = bad;
+      else if (i < 4)
+        r.gyro[i - 1] = bad;
+      else
+        r.accel[i - 4] = bad;
+      EXPECT_NE(cal.apply(r).flags & kNonFinite, 0u) << "value " << i << " = " << bad;
+    }
+  }
+  const double big = std::numeric_limits<double>::max() / 8.0;
+  RawSample r = raw_at(25.0, Eigen::Vector3d(big, -big, -0.0), Eigen::Vector3d(big, big, -big));
+  r.t_s = -big;
+  EXPECT_EQ(cal.apply(r).flags & kNonFinite, 0u);
+}
+
 TEST(Calibration, RejectsBadTablesInWords) {
   CalibrationTable t;
   EXPECT_NE(t.set_points({}).find("no temperature points"), std::string::npos);
