@@ -48,11 +48,14 @@ OfflinePipeline::OfflinePipeline(est::EstimatorSettings settings, est::Calibrati
 }
 
 void OfflinePipeline::feed(const est::RawSample& raw) {
-  const est::StrideEstimator::Output out =
-      estimator_.feed_with([&](est::ImuSample& s) { calibrator_.apply(raw, s); });
+  estimator_.feed_with([&](est::ImuSample& s) { calibrator_.apply(raw, s); });
   // Most samples complete nothing.
-  if (!out.strides.empty() || !out.early.empty() || !out.trajectory.empty())
-    deliver(out);
+  if (estimator_.produced())
+    deliver_output();
+}
+
+void OfflinePipeline::deliver_output() {
+  deliver(estimator_.output());
 }
 
 void OfflinePipeline::finish() {

@@ -59,6 +59,9 @@ class OfflinePipeline {
 
  private:
   void deliver(const est::StrideEstimator::Output& out);
+  // deliver(estimator_.output()), out of line: feed() forms the spans only when there is
+  // something in them.
+  [[gnu::noinline]] void deliver_output();
   void write_line(std::ostream& o, const std::string& json) const;
 
   est::Calibrator calibrator_;

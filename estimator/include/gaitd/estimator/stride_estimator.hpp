@@ -197,6 +197,14 @@ class StrideEstimator {
     return {out_strides_, out_traj_, out_early_};
   }
 
+  // What the last feed, feed_with or finish returned, and whether any of it is not empty
+  // (without forming the spans, for a caller that feeds a sample at a time and rarely gets
+  // anything back).
+  Output output() const { return {out_strides_, out_traj_, out_early_}; }
+  bool produced() const {
+    return !out_strides_.empty() || !out_traj_.empty() || !out_early_.empty();
+  }
+
   // End of the recording: labels and processes the samples the detector still holds. A
   // motion whose end foot-flat had begun (at least min_still_s of it) ends there, as when the
   // foot moves again before the end window is full. A motion in progress has no end
