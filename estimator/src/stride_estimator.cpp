@@ -532,8 +532,13 @@ void StrideEstimator::append_propagated(const ImuSample& s, std::uint64_t index)
 // formed here, where the interval's samples are read, in a loop of independent steps, rather
 // than at the end of each propagation step (where it lengthened each sample's chain).
 void StrideEstimator::fill_xr() {
-  for (std::size_t k = xr_.size(); k < seg_.size(); ++k)
-    xr_.push_back(rotate_to_ref(seg_[k].q, gain_int_ * seg_[k].s.f_b));
+  // The interval's size, its storage and the gain in locals: the compiler cannot tell that
+  // push_back leaves them alone, and would reload them every step.
+  const std::size_t n = seg_.size();
+  const Buffered* const seg = seg_.data();
+  const double gain = gain_int_;
+  for (std::size_t k = xr_.size(); k < n; ++k)
+    xr_.push_back(rotate_to_ref(seg[k].q, gain * seg[k].s.f_b));
 }
 
 void StrideEstimator::on_sample_in_motion(const ImuSample& s, std::uint64_t index, bool still) {
@@ -796,29 +801,36 @@ void StrideEstimator::end_interval(std::size_t onset) {
   }
   Eigen::Vector3d v_end = Eigen::Vector3d::Zero();  // v'_M
   {
+    // The arrays through pointers of their own: the compiler cannot tell that the stores to
+    // pv_ and rr_ leave the vectors' own pointers alone, and would reload them every step.
+    const Buffered* const seg = seg_.data();
+    const Eigen::Vector3d* const xr = xr_.data();
+    const Eigen::Vector3d* const ar = ar_.data();
+    const double* const rho_k = rho_.data();
+    Eigen::Vector3d* const pv_k = pv_.data();
+    double* const rr_k = rr_.data();
     Eigen::Vector3d a_prev = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();
     Eigen::Vector3d pv = Eigen::Vector3d::Zero();
     double rho_prev = 0.0, r = 0.0;
     for (std::size_t k = 0; k <= m; ++k) {
-      const Buffered& bk = seg_[k];
-      const double rho = slerp_small ? rho_[k] : rho_of(k);
+      const double rho = slerp_small ? rho_k[k] : rho_of(k);
       // A(q^u_k)ᵀ = A(q_k)ᵀ A(q^i_k)ᵀ: x_k = A(q_k)ᵀ f_k was formed by fill_xr, and two
       // rotations cost less than forming q^u_k, which is formed only where it is read
       // (qu_at).
-      const Eigen::Vector3d& fk_r = xr_[k];
+      const Eigen::Vector3d& fk_r = xr[k];
       const Eigen::Vector3d a =
           slerp_small
-              ? ar_[k]
+              ? ar[k]
               : Eigen::Vector3d((s_.slerp ? rotate_to_ref(slerp_path.at(rho), fk_r) : fk_r) - g_r);
       if (k > 0) {
-        const double half_t = 0.5 * step_s(bk.s.t_s, seg_[k - 1].s.t_s);
-        const Eigen::Vector3d v_prev = v;
-        v += half_t * (a_prev + a);
-        pv += half_t * (v_prev + v);
+        const double half_t = 0.5 * step_s(seg[k].s.t_s, seg[k - 1].s.t_s);
+        const Eigen::Vector3d v_next = v + half_t * (a_prev + a);
+        pv += half_t * (v + v_next);
+        v = v_next;
         r += half_t * (rho_prev + rho);
       }
-      pv_[k] = pv;
-      rr_[k] = r;
+      pv_k[k] = pv;
+      rr_k[k] = r;
       a_prev = a;
       rho_prev = rho;
     }
