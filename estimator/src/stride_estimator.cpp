@@ -262,6 +262,16 @@ void StrideEstimator::check_sample(ImuSample& s) {
 // or seg_), with its index.
 void StrideEstimator::process(const ImuSample& sample, bool still) {
   const std::uint64_t index = next_index_++;
+  // Most samples are in a motion: their path saves no registers (process_outside_motion does).
+  if (state_ == State::kMotion) {
+    on_sample_in_motion(sample, index, still);
+    return;
+  }
+  process_outside_motion(sample, index, still);
+}
+
+void StrideEstimator::process_outside_motion(const ImuSample& sample, std::uint64_t index,
+                                             bool still) {
   switch (state_) {
     case State::kWaitStill:
       if (!still) {
@@ -290,8 +300,7 @@ void StrideEstimator::process(const ImuSample& sample, bool still) {
         on_moving_in_stance(sample, index);
       }
       break;
-    case State::kMotion:
-      on_sample_in_motion(sample, index, still);
+    case State::kMotion:  // process() took it
       break;
   }
 }
@@ -542,6 +551,19 @@ void StrideEstimator::fill_xr() {
 }
 
 void StrideEstimator::on_sample_in_motion(const ImuSample& s, std::uint64_t index, bool still) {
+  // The common case, in a path that saves no registers: a moving sample with no foot-flat
+  // begun before it (so none ends here) and the motion within its bounds is appended, and
+  // the still run stays over. The general path does the same for it.
+  if (!still && !inner_stance_ && still_run_ < min_still_n_ && seg_.size() < max_seg_n_) {
+    still_run_ = 0;
+    append_propagated(s, index);
+    return;
+  }
+  on_sample_in_motion_general(s, index, still);
+}
+
+void StrideEstimator::on_sample_in_motion_general(const ImuSample& s, std::uint64_t index,
+                                                  bool still) {
   const bool last_ff = static_cast<int>(inner_ff_.size()) + 1 >= s_.cycles_per_update;
   if (!inner_stance_ && !still && last_ff && still_run_ >= min_still_n_) {
     // The foot-flat ended before the end window was full: the interval ends at its last

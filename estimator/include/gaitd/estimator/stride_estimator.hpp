@@ -277,11 +277,15 @@ class StrideEstimator {
   // bound keeps what is integrated across a corrupt time stamp finite.
   double step_s(double t1, double t0) const { return std::clamp(t1 - t0, 0.0, s_.max_swing_s); }
   void process(const ImuSample& sample, bool still);
+  [[gnu::noinline]] void process_outside_motion(const ImuSample& sample, std::uint64_t index,
+                                                bool still);
   void check_sample(ImuSample& s);
   void fill_xr();
   void on_still_in_stance(const ImuSample& s, std::uint64_t index);
   void on_moving_in_stance(const ImuSample& s, std::uint64_t index);
   void on_sample_in_motion(const ImuSample& s, std::uint64_t index, bool still);
+  [[gnu::noinline]] void on_sample_in_motion_general(const ImuSample& s, std::uint64_t index,
+                                                     bool still);
   void start_motion();
   void append_propagated(const ImuSample& s, std::uint64_t index);
   void end_interval(std::size_t onset);
