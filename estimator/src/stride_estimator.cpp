@@ -514,17 +514,21 @@ void StrideEstimator::update_accel_gain() {
 }
 
 // Eq. (3): q_{k+1} = exp(Ω T) q_k with T = t_{k+1} - t_k and, by default, the mean rate of
-// the two samples (the paper holds ω_k over the step); less the stance bias estimate.
-void StrideEstimator::append_propagated(const ImuSample& s, std::uint64_t index) {
-  const Buffered& prev = seg_.back();
-  const double dt = step_s(s.t_s, prev.s.t_s);
+// the two samples (the paper holds ω_k over the step); less the stance bias estimate. This
+// is the step's rotation vector ω T, so that q_{k+1} = q_k ⊗ exp_rotation(ω T) (propagate).
+inline Eigen::Vector3d StrideEstimator::step_rotation(const ImuSample& prev,
+                                                      const ImuSample& s) const {
+  const double dt = step_s(s.t_s, prev.t_s);
   const Eigen::Vector3d w =
-      (s_.midpoint_rate ? Eigen::Vector3d(0.5 * (prev.s.omega_b + s.omega_b)) : prev.s.omega_b) -
+      (s_.midpoint_rate ? Eigen::Vector3d(0.5 * (prev.omega_b + s.omega_b)) : prev.omega_b) -
       b_int_;
-  // Eq. (3) is exact, so q stays a unit quaternion but for rounding; it is renormalised every
-  // kRenormalizeEvery-th sample rather than at every step, which keeps |q| - 1 below 1e-14
-  // and takes the renormalisation off the chain from one sample's attitude to the next.
-  Quaternion q = propagate(prev.q, w, dt);  // before push_back moves prev
+  return w * dt;
+}
+
+// Eq. (3) is exact, so q stays a unit quaternion but for rounding; it is renormalised every
+// kRenormalizeEvery-th sample rather than at every step, which keeps |q| - 1 below 1e-14
+// and takes the renormalisation off the chain from one sample's attitude to the next.
+inline void StrideEstimator::append_with(const ImuSample& s, std::uint64_t index, Quaternion q) {
   if (index % kRenormalizeEvery == 0)
     q = renormalized(q);
   seg_.emplace_back(s, index, q);
@@ -535,6 +539,27 @@ void StrideEstimator::append_propagated(const ImuSample& s, std::uint64_t index)
   live_.moving = true;
   live_.known = true;
   seg_reasons_ |= reasons_of(s.flags);
+}
+
+// The common case calls nothing, and so saves no registers: a step within the series of
+// exp_rotation_small (every step of a walk, 0.025 rad at 10 rad/s and 200 Hz) and room in
+// seg_ (reserved for the longest interval). append_propagated_general does the same steps
+// for any sample.
+void StrideEstimator::append_propagated(const ImuSample& s, std::uint64_t index) {
+  const Buffered& prev = seg_.back();
+  const Eigen::Vector3d phi = step_rotation(prev.s, s);
+  const double y = phi.squaredNorm();
+  if (y > kSmallRotationSq || seg_.size() == seg_.capacity()) [[unlikely]] {
+    append_propagated_general(s, index);
+    return;
+  }
+  append_with(s, index, prev.q * exp_rotation_small(phi, y));  // propagate()
+}
+
+void StrideEstimator::append_propagated_general(const ImuSample& s, std::uint64_t index) {
+  const Buffered& prev = seg_.back();
+  // q before emplace_back moves prev.
+  append_with(s, index, prev.q * exp_rotation(step_rotation(prev.s, s)));  // propagate()
 }
 
 // x_k = A(q_k)ᵀ f_k (eq. 5 before the SLERP) for the samples propagated since the last call:

@@ -110,6 +110,42 @@ TEST(StrideEstimator, LiveAttitudeTracksTheWalk) {
   EXPECT_LT(worst_deg, 2.0);
 }
 
+// A step beyond the range of exp_rotation's series (1.5 rad: 30 rad/s at 20 Hz) is propagated
+// exactly, by eq. (3) with std::cos and std::sin (append_propagated's general path): each
+// step of the live attitude is exp_rotation(ω T) about z to the rounding, where the series
+// would be 1.5e-8 off.
+TEST(StrideEstimator, StepsBeyondTheSeriesArePropagatedExactly) {
+  EstimatorSettings es;
+  es.rate_hz = 20.0;
+  StrideEstimator est(es);
+  const double T = 1.0 / es.rate_hz, w = 30.0;
+  const Quaternion step = from_axis_angle(Eigen::Vector3d::UnitZ(), w * T);
+  ImuSample s;
+  s.f_b = Eigen::Vector3d(0.0, 0.0, 9.81);
+  std::size_t checked = 0;
+  Quaternion prev_q;
+  double prev_t = -1.0;
+  for (int k = 0; k < 60; ++k) {
+    s.t_s = k * T;
+    s.omega_b = k < 40 ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0.0, 0.0, w);
+    est.feed(s);
+    const auto& live = est.live_attitude();
+    // Both ends of the step in the motion, past its first step (which has the mean rate 15).
+    if (live.moving && prev_t > 41.5 * T && std::abs(live.t_s - prev_t - T) < 1e-9) {
+      const Quaternion d = conjugate(prev_q) * live.att.q;
+      const double sign = d.q0 < 0.0 ? -1.0 : 1.0;
+      EXPECT_NEAR(sign * d.q0, step.q0, 1e-12) << live.t_s;
+      EXPECT_NEAR((sign * d.e - step.e).norm(), 0.0, 1e-12) << live.t_s;
+      ++checked;
+    }
+    if (live.moving) {
+      prev_q = live.att.q;
+      prev_t = live.t_s;
+    }
+  }
+  EXPECT_GE(checked, 10u);
+}
+
 // The paper (§3–4): under the gyroscope's thermal mismatch SLERP lowers the orientation error.
 TEST(StrideEstimator, SlerpLowersOrientationErrorUnderGyroMismatch) {
   for (const int cycles : {1, 2}) {

@@ -143,16 +143,20 @@ inline Quaternion from_axis_angle(const Eigen::Vector3d& u, double theta) {
 // evaluated by the series of cos_small and ½ sinc_small written in y = |φ|² = 4 (|φ|/2)²
 // (the coefficients divided by powers of 4), which saves the product by ¼ and by ½ on the
 // propagation's chain.
+inline constexpr double kSmallRotationSq = 4.0 * kSmallAngleSq;  // |φ|² within the series
+// exp_rotation(φ) for y = |φ|² ≤ kSmallRotationSq: the series alone.
+inline Quaternion exp_rotation_small(const Eigen::Vector3d& phi, double y) {
+  const double y2 = y * y;
+  const double c = (1.0 - y * (1.0 / 8.0)) +
+                   y2 * ((1.0 / 384.0 - y * (1.0 / 46080.0)) + y2 * (1.0 / 10321920.0));
+  const double s = (0.5 - y * (1.0 / 48.0)) +
+                   y2 * ((1.0 / 3840.0 - y * (1.0 / 645120.0)) + y2 * (1.0 / 185794560.0));
+  return {c, s * phi};
+}
 inline Quaternion exp_rotation(const Eigen::Vector3d& phi) {
   const double y = phi.squaredNorm();  // |φ|² = 4 (|φ|/2)²
-  if (y <= 4.0 * kSmallAngleSq) {
-    const double y2 = y * y;
-    const double c = (1.0 - y * (1.0 / 8.0)) +
-                     y2 * ((1.0 / 384.0 - y * (1.0 / 46080.0)) + y2 * (1.0 / 10321920.0));
-    const double s = (0.5 - y * (1.0 / 48.0)) +
-                     y2 * ((1.0 / 3840.0 - y * (1.0 / 645120.0)) + y2 * (1.0 / 185794560.0));
-    return {c, s * phi};
-  }
+  if (y <= kSmallRotationSq)
+    return exp_rotation_small(phi, y);
   const double a = 0.5 * std::sqrt(y);
   return {std::cos(a), 0.5 * sinc(a) * phi};
 }

@@ -288,6 +288,9 @@ class StrideEstimator {
                                                      bool still);
   void start_motion();
   void append_propagated(const ImuSample& s, std::uint64_t index);
+  [[gnu::noinline]] void append_propagated_general(const ImuSample& s, std::uint64_t index);
+  Eigen::Vector3d step_rotation(const ImuSample& prev, const ImuSample& s) const;
+  void append_with(const ImuSample& s, std::uint64_t index, Quaternion q);
   void end_interval(std::size_t onset);
   void make_early(std::size_t onset);
   Quaternion end_error(const Eigen::Vector3d& f_r, std::size_t m, double& angle) const;
