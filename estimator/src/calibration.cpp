@@ -99,29 +99,32 @@ Calibrator::Calibrator(CalibrationTable table)
     : table_(std::move(table)), several_points_(table_.points().size() > 1) {}
 
 void Calibrator::update_cache(double temp_c) {
-  const CalibrationPoint p = table_.at(temp_c, &cache_out_of_range_);
+  bool out_of_range = false;
+  const CalibrationPoint p = table_.at(temp_c, &out_of_range);
   gyro_inv_ = p.gyro_scale.inverse();
   gyro_bias_ = p.gyro_bias;
   accel_inv_ = p.accel_scale.inverse();
   accel_bias_ = p.accel_bias;
   cache_temp_c_ = temp_c;
-  cache_valid_ = true;
+  cache_flags_ = out_of_range && several_points_ ? std::uint32_t{kTempOutOfRange} : 0u;
 }
 
 void Calibrator::apply(const RawSample& raw, ImuSample& s) {
   s.t_s = raw.t_s;
-  s.flags = raw.flags;
+  std::uint32_t flags = raw.flags;
   double temp = raw.temp_c;
-  if (!raw.has_temp || !std::isfinite(raw.temp_c)) {
-    // Without a temperature the table is used at its reference temperature (25 °C, clamped).
-    temp = std::clamp(25.0, table_.min_temp_c(), table_.max_temp_c());
-    if (several_points_)
-      s.flags |= kTempUnknown;
+  // The common case is the cached temperature again (and so a known, finite one).
+  if (!(raw.has_temp && temp == cache_temp_c_)) [[unlikely]] {
+    if (!raw.has_temp || !std::isfinite(raw.temp_c)) {
+      // Without a temperature the table is used at its reference temperature (25 °C, clamped).
+      temp = std::clamp(25.0, table_.min_temp_c(), table_.max_temp_c());
+      if (several_points_)
+        flags |= kTempUnknown;
+    }
+    if (temp != cache_temp_c_)  // a NaN cache (none yet) too
+      update_cache(temp);
   }
-  if (!cache_valid_ || temp != cache_temp_c_)
-    update_cache(temp);
-  if (cache_out_of_range_ && several_points_)
-    s.flags |= kTempOutOfRange;
+  flags |= cache_flags_;
   s.temp_c = temp;
   // Inverse of eq. (10): ω = K_g^-1 (v_g - o_g), a = K_a^-1 (v_a - o_a).
   s.omega_b = gyro_inv_ * (raw.gyro - gyro_bias_);
@@ -131,7 +134,8 @@ void Calibrator::apply(const RawSample& raw, ImuSample& s) {
   // in the estimator: no -ffast-math, which would take x·0 for 0).
   const double zero = raw.t_s * 0.0 + ((s.omega_b * 0.0).sum() + (s.f_b * 0.0).sum());
   if (zero != zero)
-    s.flags |= kNonFinite;
+    flags |= kNonFinite;
+  s.flags = flags;
 }
 
 }  // namespace gaitd::est

@@ -13,6 +13,8 @@
 
 #include <Eigen/Core>
 #include <Eigen/LU>
+#include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -76,9 +78,9 @@ class Calibrator {
 
   CalibrationTable table_;
   bool several_points_ = false;  // table_ has more than one temperature point
-  bool cache_valid_ = false;
-  double cache_temp_c_ = 0.0;
-  bool cache_out_of_range_ = false;
+  // The temperature the cache below is for; NaN (equal to none) until the first sample.
+  double cache_temp_c_ = std::numeric_limits<double>::quiet_NaN();
+  std::uint32_t cache_flags_ = 0;  // kTempOutOfRange when it is outside several points
   Eigen::Matrix3d gyro_inv_ = Eigen::Matrix3d::Identity();
   Eigen::Vector3d gyro_bias_ = Eigen::Vector3d::Zero();
   Eigen::Matrix3d accel_inv_ = Eigen::Matrix3d::Identity();
