@@ -137,14 +137,10 @@ inline Quaternion from_axis_angle(const Eigen::Vector3d& u, double theta) {
   return {std::cos(0.5 * theta), std::sin(0.5 * theta) * u};
 }
 
-// exp of a rotation vector φ (rad): the unit quaternion turning by |φ| about φ/|φ|,
-// [cos(|φ|/2), sinc(|φ|/2) φ/2]. Exact at all angles; at φ → 0 it tends to the identity
-// without a division by zero. Below |φ| = 0.2 rad (|φ|/2 within kSmallAngleSq) it is
-// evaluated by the series of cos_small and ½ sinc_small written in y = |φ|² = 4 (|φ|/2)²
-// (the coefficients divided by powers of 4), which saves the product by ¼ and by ½ on the
-// propagation's chain.
-inline constexpr double kSmallRotationSq = 4.0 * kSmallAngleSq;  // |φ|² within the series
-// exp_rotation(φ) for y = |φ|² ≤ kSmallRotationSq: the series alone.
+// |φ|² within which exp_rotation takes its series (|φ| ≤ 0.2 rad, |φ|/2 within kSmallAngleSq).
+inline constexpr double kSmallRotationSq = 4.0 * kSmallAngleSq;
+
+// exp_rotation(φ) for y = |φ|² ≤ kSmallRotationSq: the series alone (see exp_rotation).
 inline Quaternion exp_rotation_small(const Eigen::Vector3d& phi, double y) {
   const double y2 = y * y;
   const double c = (1.0 - y * (1.0 / 8.0)) +
@@ -153,6 +149,13 @@ inline Quaternion exp_rotation_small(const Eigen::Vector3d& phi, double y) {
                    y2 * ((1.0 / 3840.0 - y * (1.0 / 645120.0)) + y2 * (1.0 / 185794560.0));
   return {c, s * phi};
 }
+
+// exp of a rotation vector φ (rad): the unit quaternion turning by |φ| about φ/|φ|,
+// [cos(|φ|/2), sinc(|φ|/2) φ/2]. Exact at all angles; at φ → 0 it tends to the identity
+// without a division by zero. Below |φ| = 0.2 rad (|φ|/2 within kSmallAngleSq) it is
+// evaluated by the series of cos_small and ½ sinc_small written in y = |φ|² = 4 (|φ|/2)²
+// (the coefficients divided by powers of 4), which saves the product by ¼ and by ½ on the
+// propagation's chain.
 inline Quaternion exp_rotation(const Eigen::Vector3d& phi) {
   const double y = phi.squaredNorm();  // |φ|² = 4 (|φ|/2)²
   if (y <= kSmallRotationSq)
