@@ -172,7 +172,7 @@ StrideEstimator::Output StrideEstimator::finish() {
       emit_stance_point(p);
     pending_.clear();
   }
-  return {out_strides_, out_traj_, out_early_};
+  return output();
 }
 
 namespace {

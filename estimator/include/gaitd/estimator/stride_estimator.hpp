@@ -194,7 +194,7 @@ class StrideEstimator {
         detector_);
     if (v.sample != nullptr)
       process(*v.sample, v.still);
-    return {out_strides_, out_traj_, out_early_};
+    return output();
   }
 
   // What the last feed, feed_with or finish returned, and whether any of it is not empty
