@@ -27,4 +27,11 @@ std::string stride_reason_string(std::uint32_t reasons) {
   return out;
 }
 
+std::string stride_note_string(std::uint32_t notes) {
+  std::string out;
+  if ((notes & kNoteGap) != 0)
+    out += "gap";
+  return out;
+}
+
 }  // namespace gaitd::est

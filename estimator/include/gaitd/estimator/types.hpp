@@ -21,6 +21,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <limits>
 #include <string>
 
 #include "gaitd/estimator/quaternion.hpp"
@@ -47,6 +48,9 @@ enum SampleFlag : std::uint32_t {
 // corrupt value, not a measurement, and is treated as a bad sample (kImplausible).
 inline constexpr double kMaxPlausibleRateRadps = 1e3;  // rad/s, about 57,000 °/s
 inline constexpr double kMaxPlausibleForceMps2 = 1e4;  // m/s², about 1,000 g
+
+// A time or duration that is not known (a gait event not found).
+inline constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // A sample as the sensor delivered it, before calibration.
 struct RawSample {
@@ -91,7 +95,22 @@ enum StrideReason : std::uint32_t {
 // Words for a reason mask: "too_long,counter_gap"; empty for a valid stride.
 std::string stride_reason_string(std::uint32_t reasons);
 
+// What is worth knowing about a stride that does not make it invalid (bit mask).
+enum StrideNote : std::uint32_t {
+  kNoteNone = 0,
+  kNoteGap = 1u << 0,  // samples were lost inside the motion and bridged (samples_lost)
+};
+
+// Words for a note mask: "gap"; empty for none.
+std::string stride_note_string(std::uint32_t notes);
+
 // One stride: from the onset of one foot-flat to the onset of the next.
+//
+// Gait events (the clinician's stance and swing, from the signals, not the foot-flat): the
+// foot leaves the ground at final contact (FC, foot off) after the stride's heel-off, and
+// lands at initial contact (IC, foot strike) before the next foot-flat's onset. t_pre_ic_s
+// is the IC that began the stride's stance (the previous stride's t_ic_s when the two are
+// contiguous). A time not found is NaN, and so is every duration formed from it.
 struct StrideResult {
   std::uint64_t index = 0;                  // 0, 1, 2, ... in order of completion, per estimator
   double t_start_s = 0.0;                   // onset of the foot-flat that starts the stride, s
@@ -110,6 +129,14 @@ struct StrideResult {
   double slerp_correction_rad = 0.0;        // rotation angle of the error quaternion q^e (eq. 7)
   std::uint32_t reasons = kStrideValid;     // StrideReason bits; 0 = valid
   std::uint32_t n_samples = 0;              // samples integrated from heel-off to the end foot-flat
+  std::uint32_t notes = kNoteNone;          // StrideNote bits (not reasons: the stride is kept)
+  std::uint32_t samples_lost = 0;           // samples missing in bridged gaps of the motion
+  double t_pre_ic_s = kNaN;                 // IC that began this stride's stance, s
+  double t_fc_s = kNaN;                     // FC (foot off) of this stride's swing, s
+  double t_ic_s = kNaN;                     // IC (foot strike) that ends the swing, s
+  double stride_time_s = kNaN;              // t_ic - t_pre_ic, s
+  double stance_time_s = kNaN;              // t_fc - t_pre_ic (IC to FC), s
+  double swing_time_s = kNaN;               // t_ic - t_fc (FC to IC), s
   bool valid() const { return reasons == kStrideValid; }
 };
 
@@ -133,6 +160,14 @@ struct EarlyStride {
   double speed_mps = 0.0;                   // length / duration, m/s
   double slerp_correction_rad = 0.0;        // rotation angle of its error quaternion q^e (eq. 7)
   std::uint32_t reasons = kStrideValid;     // StrideReason bits so far; 0 = valid
+  std::uint32_t notes = kNoteNone;          // StrideNote bits so far
+  std::uint32_t samples_lost = 0;           // samples missing in bridged gaps so far
+  double t_pre_ic_s = kNaN;                 // gait events as in StrideResult (NaN: not known)
+  double t_fc_s = kNaN;                     // s
+  double t_ic_s = kNaN;                     // s
+  double stride_time_s = kNaN;              // s
+  double stance_time_s = kNaN;              // s
+  double swing_time_s = kNaN;               // s
   bool valid() const { return reasons == kStrideValid; }
 };
 
