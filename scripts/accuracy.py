@@ -1,14 +1,27 @@
 #!/usr/bin/python3
-"""Accuracy of gaitd-offline on three real recordings (../shared/data/README.md).
+"""Accuracy of gaitd-offline on the real recordings of ../shared/data (its README.md).
 
 Usage:
-    /usr/bin/python3 scripts/accuracy.py [--gaitd-offline PATH] [--json FILE] [--plots DIR]
-                                         [--check LIMITS.json] [--keep DIR] [-- GAITD ARGS...]
+    /usr/bin/python3 scripts/accuracy.py [--only gaitmap,xio,ipol] [--gaitd-offline PATH]
+                                         [--json FILE] [--plots DIR] [--check LIMITS.json]
+                                         [--write-limits FILE] [--keep DIR] [-- GAITD ARGS...]
+    /usr/bin/python3 scripts/accuracy.py --gaps [--gap-rates 1,3,8] [--gap-seeds 3]
     e.g. /usr/bin/python3 scripts/accuracy.py --check tests/accuracy/limits.json -- --cycles 2
 
 Every recording is run with only the unit / rate flags it needs; arguments after "--" (the
 estimator settings) are passed to every run alike. The binary is copied into the work folder
-once, so all runs use the same build even while it is being rebuilt. Markdown on stdout.
+once, so all runs use the same build even while it is being rebuilt. The runs go in parallel
+(os.cpu_count() workers, --jobs). Markdown on stdout; it starts with one summary table of
+every corpus against the goals of issue 26.
+
+Input. `gaitd-offline --help` is read once at the start. When it lists `--format` (the reader
+of Xsens MT Manager text, x-io CSV and gaitmap CSV), every original file is passed as it is
+(`--input ORIGINAL`, plus `--format auto` when the help mentions auto, and for gaitmap
+`--columns FOOT`, the sensor of the two in the file) and nothing is converted. Otherwise (or
+with --convert) the script writes gaitd's own CSV (time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,
+acc_z; docs/offline-csv.md) in convert_to_offline_csv(), the one function to delete when the
+reader is everywhere. If the reader refuses an original (exit status 2), that recording is
+converted instead and the report says so.
 
 1. gaitmap (gaitmap/, 2 x 20 m walk with a turn, both feet, motion capture). Per foot:
    gaitd-offline --input FOOT.csv --gyro-unit deg/s --accel-unit m/s2 --rate 204.8 --strides S
@@ -37,16 +50,72 @@ once, so all runs use the same build even while it is being rebuilt. Markdown on
    length); error % = loop error / distance walked; heading change = sum of the strides'
    heading_change_deg (about +-360 deg for one loop).
 
+3. ipol-gait (ipol-gait/, 13 subjects, 76 trials, both feet, Xsens MTw at 100 Hz; each trial:
+   stand, walk 10 m, U-turn, walk 10 m back, stop). Per foot recording S-T_lf.txt / _rf.txt:
+   gaitd-offline --input F --gyro-unit rad/s --accel-unit m/s2 --strides S
+   time = PacketCounter / 100 s (packets are lost; the row number is not time). Events of
+   S-T.json in PacketCounter units, / 100 to seconds. A gaitd stride's motion midpoint is
+   (t_heel_off_s + t_end_s) / 2.
+   - Matching: each annotated step [foot_off, foot_strike] of that foot is a candidate for
+     every stride whose motion midpoint lies in [foot_off - 0.15 s, foot_strike + 0.15 s]
+     (--ipol-tolerance); pairs are taken one-to-one, the smallest |stride midpoint - step
+     midpoint| first. Steps found = matched steps / annotated steps, split into straight
+     (step midpoint outside [UTurnBoundaries]) and U-turn (inside).
+   - Strides in the trial: matched, or motion midpoint in [TrialBoundaries[0] - 0.15 s,
+     TrialBoundaries[1] + 0.15 s]; the others are "outside the trial" (standing; not errors,
+     reported apart). Precision = matched strides / strides in the trial. Strides are counted
+     valid and invalid apart; a matched invalid stride counts as found, and the matched
+     invalid strides are counted with their reasons.
+   - Recordings with no stride at all, and with no valid stride.
+   - Stride time: for consecutive annotated steps n, n+1 of one foot that are both matched,
+     annotated = foot_strike(n+1) - foot_strike(n); gaitd's = t_ic_s(n+1) - t_ic_s(n) of the
+     matched strides when both have a finite t_ic_s, else t_end_s(n+1) - t_end_s(n) (the
+     foot-flat onsets that follow the two foot strikes; t_start_s would be the onsets before
+     the two foot-offs, a step early, and for a walk's first step the start of standing);
+     the report says how many pairs used which. Error: MAE (and mean), ms.
+   - IC and FC timing: matched strides with a finite t_ic_s (t_fc_s): t_ic_s - foot_strike
+     (t_fc_s - foot_off) of the step; mean (bias), SD, MAE in ms; "—" when no stride has it.
+   - Walked distance per 10 m leg: leg 1 = the valid strides whose motion midpoint lies in
+     [TrialBoundaries[0], UTurnBoundaries[0]], leg 2 = in [UTurnBoundaries[1],
+     TrialBoundaries[1]]; per foot and leg the sum of length_m (0 m when there is none).
+     Over all legs: median, 5th percentile, min, the number below 8 m. Left against right:
+     |L - R| / mean(L, R) per trial and leg (legs where both are 0 left out): median and 95th
+     percentile, %.
+   - U-turn heading: per foot, the sum of heading_change_deg of every stride (valid or not)
+     whose motion midpoint lies in [UTurnBoundaries[0] - 1 s, UTurnBoundaries[1] + 1 s];
+     error = | |sum| - 180 deg |; median and 95th percentile.
+   Percentiles are numpy's (linear interpolation). Per subject: steps found, precision,
+   stride-time MAE, the median leg, the median L/R difference.
+
+Every corpus also gets the counts of the stride JSON (valid, invalid, each reason word, the
+notes) and the sum of the counters of gaitd-offline's summary line (stderr).
+
+--gaps (a separate mode): the gap experiment. gaitmap's two feet get a time column (sample
+index / 204.8 s); 1 %, 3 % and 8 % (--gap-rates) of the samples are dropped in bursts of 1-10
+consecutive samples (length uniform in 1..10, start uniform at random over the recording
+without its first and last second; bursts are drawn until the loss is reached, so they may
+touch or overlap), seeds 1..--gap-seeds, independent for each foot. gaitd-offline runs with
+the defaults (time from the column; no --rate) on each, and every run is scored against
+motion capture exactly as gaitmap above; 0 % is the same file without drops. Table: loss,
+seed, samples dropped, longest gap, matched strides, MAE and bias (all matched strides and
+valid only), the change in MAE against 0 %, invalid matched strides with their reasons,
+strides with the "gap" note (JSON field notes) and the total of samples_lost, where present.
+
 Options: --json FILE writes the summary figures; --plots DIR writes gaitmap_scatter.png,
-gaitmap_bland_altman.png, xio_short_path.png, xio_long_path.png; --check LIMITS.json compares
-the summary with limits {"SECTION": {"KEY_min" | "KEY_max" | "abs_KEY_max": number, nested
-dicts for nested sections}} and exits 1 listing every violation. Exit status: 0 success,
+gaitmap_bland_altman.png, xio_short_path.png, xio_long_path.png, ipol_legs.png;
+--check LIMITS.json compares the summary with limits {"SECTION": {"KEY_min" | "KEY_max" |
+"abs_KEY_max": number, nested dicts for nested sections}} and exits 1 listing every
+violation (sections of corpora left out by --only are not checked); --write-limits FILE
+writes the measured figures as such a file with the slack of LIMIT_SPEC applied (below; the
+sections of corpora not run are kept from FILE if it exists). Exit status: 0 success,
 1 limits violated, 2 bad input, limits file or gaitd-offline failure (one line on stderr),
 77 data missing with --skip-missing.
 Needs numpy; matplotlib for --plots (Debian python3-numpy, python3-matplotlib).
 """
 
 import argparse
+import collections
+import concurrent.futures
 import json
 import math
 import os
@@ -65,15 +134,27 @@ REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DATA = os.path.normpath(os.path.join(REPO, "..", "shared", "data"))
 DEFAULT_BINARIES = [os.path.join(REPO, "build", b, "daemon", "gaitd-offline")
                     for b in ("release", "dev", "ci")]
+CORPORA = ("gaitmap", "xio", "ipol")
+SECTION_CORPUS = {"gaitmap": "gaitmap", "xio_short": "xio", "xio_long": "xio", "ipol": "ipol"}
 GAITMAP_RATE_HZ = 204.8
 MOCAP_RATE_HZ = 100.0
 FEET = ("left_sensor", "right_sensor")
 FOOT_SHORT = {"left_sensor": "left", "right_sensor": "right"}
 MARKER = {"left_sensor": "L", "right_sensor": "R"}
 AXES = ("gyr_x", "gyr_y", "gyr_z", "acc_x", "acc_y", "acc_z")
+OFFLINE_HEADER = "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z"
 XIO_COLUMNS = ["Time (s)", "Gyroscope X (deg/s)", "Gyroscope Y (deg/s)", "Gyroscope Z (deg/s)",
                "Accelerometer X (g)", "Accelerometer Y (g)", "Accelerometer Z (g)"]
 XIO_WALKS = (("xio_short", "short_walk.csv"), ("xio_long", "long_walk.csv"))
+IPOL_COLUMNS = ["PacketCounter", "Gyr_X", "Gyr_Y", "Gyr_Z", "Acc_X", "Acc_Y", "Acc_Z"]
+IPOL_SIDES = (("lf", "Left"), ("rf", "Right"))
+IPOL_UTURN_MARGIN_S = 1.0
+IPOL_SHORT_LEG_M = 8.0
+UNIT_ARGS = {
+    "gaitmap": ["--gyro-unit", "deg/s", "--accel-unit", "m/s2", "--rate", str(GAITMAP_RATE_HZ)],
+    "xio": ["--gyro-unit", "deg/s", "--accel-unit", "g"],
+    "ipol": ["--gyro-unit", "rad/s", "--accel-unit", "m/s2"],
+}
 ANCHORS = {
     "gaitmap_pipeline_mean_cm": -3.0, "gaitmap_pipeline_sd_cm": 4.0,
     "gaitmap_benchmark_mae_cm": [4.0, 6.1], "rampp_2015_abs_error_cm": 6.26,
@@ -85,6 +166,10 @@ class Failure(Exception):
     """A one-line error: bad input, a failing run, a bad limits file (exit status 2)."""
 
 
+class Refused(Failure):
+    """gaitd-offline exited with status 2: it could not read the input or the arguments."""
+
+
 # ----------------------------------------------------------------------------- set-up
 
 def parse_args(argv):
@@ -94,20 +179,42 @@ def parse_args(argv):
     p.add_argument("--gaitd-offline", dest="binary", default=None,
                    help="the binary (default: the first existing of "
                         + ", ".join(os.path.relpath(b, REPO) for b in DEFAULT_BINARIES) + ")")
+    p.add_argument("--only", default=",".join(CORPORA),
+                   help="the corpora to evaluate, comma-separated, of "
+                        + ", ".join(CORPORA) + " (default: all)")
     p.add_argument("--gaitmap-dir", default=os.path.join(DATA, "gaitmap"),
                    help="gaitmap files (default: %(default)s)")
     p.add_argument("--xio-dir", default=os.path.join(DATA, "xio"),
                    help="x-io files (default: %(default)s)")
+    p.add_argument("--ipol-dir", default=os.path.join(DATA, "ipol-gait"),
+                   help="ipol-gait files (default: %(default)s)")
     p.add_argument("--skip-missing", action="store_true",
                    help="exit with status 77 (a skipped test for ctest) when a data folder "
                         "is missing, instead of failing")
+    p.add_argument("--convert", action="store_true",
+                   help="convert every recording to gaitd's CSV even when gaitd-offline "
+                        "has --format (to compare the two readings)")
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help="gaitd-offline runs at once (default: %(default)s)")
     p.add_argument("--tolerance", type=float, default=0.25,
-                   help="largest border distance for a match, s (default: %(default)s)")
+                   help="gaitmap: largest border distance for a match, s (default: %(default)s)")
     p.add_argument("--turn-deg", type=float, default=20.0,
-                   help="turning stride: |heading change| above this, deg (default: %(default)s)")
+                   help="gaitmap: turning stride: |heading change| above this, deg "
+                        "(default: %(default)s)")
+    p.add_argument("--ipol-tolerance", type=float, default=0.15,
+                   help="ipol-gait: a step's window reaches this far beyond its foot-off and "
+                        "foot-strike, s (default: %(default)s)")
+    p.add_argument("--gaps", action="store_true",
+                   help="run the gap experiment on gaitmap instead of the evaluation")
+    p.add_argument("--gap-rates", default="1,3,8",
+                   help="--gaps: sample loss, %% (default: %(default)s)")
+    p.add_argument("--gap-seeds", type=int, default=3,
+                   help="--gaps: seeds per loss rate, 1..N (default: %(default)s)")
     p.add_argument("--json", metavar="FILE", help="write the summary figures as JSON")
     p.add_argument("--plots", metavar="DIR", help="write the PNG figures into DIR")
     p.add_argument("--check", metavar="LIMITS", help="compare the summary with a limits file")
+    p.add_argument("--write-limits", metavar="FILE",
+                   help="write the measured figures with their slack as a limits file")
     p.add_argument("--keep", metavar="DIR", help="keep the work files (CSV, strides) in DIR")
     p.add_argument("--wait", type=float, default=20.0,
                    help="wait up to this long for a missing / relinking binary, s "
@@ -118,6 +225,19 @@ def parse_args(argv):
         own, passthrough = argv[:i], argv[i + 1:]
     args = p.parse_args(own)
     args.passthrough = passthrough
+    args.only = [c.strip() for c in args.only.split(",") if c.strip()]
+    bad = [c for c in args.only if c not in CORPORA]
+    if bad or not args.only:
+        p.error(f"--only: unknown corpus {', '.join(bad) or '(none given)'}; "
+                f"choose from {', '.join(CORPORA)}")
+    try:
+        args.gap_rates = [float(x) for x in args.gap_rates.split(",") if x.strip()]
+    except ValueError:
+        p.error(f"--gap-rates: not a list of numbers: {args.gap_rates}")
+    if any(not 0 < r < 50 for r in args.gap_rates) or args.gap_seeds < 1:
+        p.error("--gap-rates must be in (0, 50) %, --gap-seeds >= 1")
+    if args.jobs < 1:
+        p.error("--jobs must be >= 1")
     return args
 
 
@@ -128,7 +248,8 @@ def locate_binary(path):
 
 
 def snapshot_binary(path, workdir, wait_s):
-    """Copy gaitd-offline into workdir (retrying while it is missing or being relinked)."""
+    """Copy gaitd-offline into workdir (retrying while it is missing or being relinked);
+    returns the source, the copy and its --help text."""
     deadline = time.monotonic() + wait_s
     while True:
         src = locate_binary(path)
@@ -137,15 +258,27 @@ def snapshot_binary(path, workdir, wait_s):
             dst = os.path.join(workdir, "gaitd-offline")
             try:
                 shutil.copy2(src, dst)
-                r = subprocess.run([dst, "--help"], capture_output=True, timeout=10)
+                r = subprocess.run([dst, "--help"], capture_output=True, text=True, timeout=10)
                 if r.returncode == 0:
-                    return src, dst
+                    return src, dst, r.stdout
                 why = f"{src}: --help exits {r.returncode}"
             except (OSError, subprocess.SubprocessError) as e:
                 why = f"{src}: {e}"
         if time.monotonic() > deadline:
             raise Failure(f"{why} (build it, or give --gaitd-offline)")
         time.sleep(1.0)
+
+
+def native_reader(help_text, force_convert):
+    """The extra arguments for passing original files, or None to convert them: the binary
+    reads them itself when its --help lists --format."""
+    if force_convert:
+        return None
+    m = re.search(r"^\s*(?:-\w,)?--format\b(.*(?:\n(?!\s*-).*)*)", help_text, re.M)
+    if not m:
+        return None
+    return {"format": ["--format", "auto"] if re.search(r"\bauto\b", m.group(1)) else [],
+            "columns": re.search(r"^\s*--columns\b", help_text, re.M) is not None}
 
 
 def read_jsonl(path):
@@ -160,24 +293,167 @@ def read_jsonl(path):
     return out
 
 
-def run_gaitd(binary, csv_path, args_for_input, passthrough, strides_path, source,
-              early_path=None):
+def run_gaitd(binary, input_args, passthrough, strides_path, source, early_path=None,
+              extra=()):
     """The strides, the early estimates (with early_path; else none) and the summary line."""
-    cmd = [binary, "--input", csv_path] + args_for_input + ["--strides", strides_path]
+    cmd = [binary] + input_args + list(extra) + ["--strides", strides_path]
     if early_path:
         cmd += ["--early", early_path]
     cmd += passthrough
     r = subprocess.run(cmd, capture_output=True, text=True)
     err = r.stderr.strip()
     if r.returncode != 0:
-        raise Failure(f"gaitd-offline failed on {source} (converted: {csv_path}; "
-                      f"exit {r.returncode}): "
-                      + (" | ".join(err.splitlines()) or "no message"))
+        cls = Refused if r.returncode == 2 else Failure
+        raise cls(f"gaitd-offline failed on {source} ({' '.join(input_args)}; "
+                  f"exit {r.returncode}): " + (" | ".join(err.splitlines()) or "no message"))
     summary = [ln for ln in err.splitlines() if ln.strip()]
     return (read_jsonl(strides_path), read_jsonl(early_path) if early_path else [],
             summary[-1] if summary else "")
 
 
+# ============================================================================================
+# CONVERSION to gaitd's own CSV (docs/offline-csv.md). Only for a gaitd-offline without
+# --format; delete this function and the two lines that call it (in gaitd_input) once every
+# binary in use reads the originals.
+# ============================================================================================
+
+def convert_to_offline_csv(kind, src, dst, foot=None):
+    """Write SRC (kind gaitmap / xio / ipol; foot: gaitmap's sensor) as an offline CSV."""
+    out = [OFFLINE_HEADER]
+    if kind == "gaitmap":  # two header rows; no time column: time = index / 204.8 Hz
+        imu = two_header_table(src, [(foot, a) for a in AXES])
+        table = np.column_stack([imu["index"] / GAITMAP_RATE_HZ]
+                                + [imu[(foot, a)] for a in AXES])
+        out += [",".join(repr(float(v)) for v in row) for row in table]
+    else:
+        sep, names, rate = (",", XIO_COLUMNS, None) if kind == "xio" else ("\t", IPOL_COLUMNS,
+                                                                          True)
+        with open(need_file(src)) as f:
+            if rate:  # Xsens MT Manager: "Acquisition frequency: 100 Hz", then the header
+                m = re.match(r"\s*Acquisition frequency:\s*([0-9.]+)\s*Hz", f.readline())
+                if not m:
+                    raise Failure(f"{src}:1: no 'Acquisition frequency: N Hz'")
+                rate = float(m.group(1))
+            header = [h.strip().strip('"').lower() for h in f.readline().strip().split(sep)]
+            missing = [c for c in names if c.lower() not in header]
+            if missing:
+                raise Failure(f"{src}: missing columns: {', '.join(missing)}")
+            idx = [header.index(c.lower()) for c in names]
+            for n, line in enumerate(f, 3 if rate else 2):
+                fields = line.strip().split(sep)
+                if not line.strip():
+                    continue
+                try:
+                    row = [fields[i].strip() for i in idx]
+                    row[0] = repr(float(row[0]) / rate) if rate else row[0]
+                except (ValueError, IndexError):
+                    raise Failure(f"{src}:{n}: bad row")
+                out.append(",".join(row))
+    if len(out) == 1:
+        raise Failure(f"{src}: no data rows")
+    with open(dst, "w") as o:
+        o.write("\n".join(out) + "\n")
+
+# ============================================================================= end CONVERSION
+
+
+def gaitd_input(ctx, kind, src, tag, foot=None, convert=False):
+    """(the input arguments of gaitd-offline for SRC, converted or not)."""
+    reader = ctx["reader"]
+    if reader is not None and not convert:
+        extra = list(reader["format"])
+        if kind == "gaitmap" and reader["columns"]:
+            extra += ["--columns", foot]
+        return ["--input", src] + extra, False
+    dst = os.path.join(ctx["workdir"], tag + ".csv")
+    convert_to_offline_csv(kind, src, dst, foot)
+    return ["--input", dst], True
+
+
+def run_recording(ctx, kind, src, tag, foot=None, early=False, extra=(), unit_args=None):
+    """Run gaitd-offline on one recording (in a worker thread). A refused original is
+    converted and run again, with a note."""
+    note = None
+    input_args, converted = gaitd_input(ctx, kind, src, tag, foot)
+    strides_path = os.path.join(ctx["workdir"], tag + "_strides.jsonl")
+    early_path = os.path.join(ctx["workdir"], tag + "_early.jsonl") if early else None
+    units = UNIT_ARGS[kind] if unit_args is None else unit_args
+    source = f"{src}" + (f" ({foot})" if foot else "")
+    try:
+        strides, early_list, summary = run_gaitd(ctx["binary"], input_args + units,
+                                                 ctx["passthrough"], strides_path, source,
+                                                 early_path, extra)
+    except Refused as e:
+        if converted:
+            raise
+        note = f"{os.path.basename(src)}: the reader refused the original ({e}); converted"
+        input_args, converted = gaitd_input(ctx, kind, src, tag, foot, convert=True)
+        strides, early_list, summary = run_gaitd(ctx["binary"], input_args + units,
+                                                 ctx["passthrough"], strides_path, source,
+                                                 early_path, extra)
+    return {"strides": strides, "early": early_list,
+            "summary": summary.replace(ctx["workdir"] + os.sep, ""),
+            "converted": converted, "note": note}
+
+
+def run_all(ctx, jobs):
+    """Run {key: (function, args...)} in parallel; {key: result}. The first failure stops."""
+    out = {}
+    with concurrent.futures.ThreadPoolExecutor(max_workers=ctx["jobs"]) as pool:
+        futures = {pool.submit(fn, *a): key for key, (fn, *a) in jobs.items()}
+        try:
+            for fut in concurrent.futures.as_completed(futures):
+                out[futures[fut]] = fut.result()
+        except BaseException:
+            for f in futures:
+                f.cancel()
+            raise
+    return out
+
+
+def finite(s, key):
+    """s[key] as a float when it is a finite number (absent, null or NaN: None)."""
+    v = s.get(key)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        return None
+    return float(v)
+
+
+def words(value):
+    """A comma-separated word list (or a JSON list of words) as a list."""
+    if isinstance(value, list):
+        return [str(w) for w in value if str(w)]
+    return [w.strip() for w in str(value or "").split(",") if w.strip()]
+
+
+def summary_counters(line):
+    """{counter: n} from the key=value words of gaitd-offline's summary line."""
+    tail = line.split(";", 1)[1] if ";" in line else ""
+    return {k: int(v) for k, v in re.findall(r"([A-Za-z_]+)=(\d+)", tail)}
+
+
+def stride_counts(strides_lists, summaries):
+    """The stride JSON's counts over a corpus: valid, invalid, reason words, notes, samples
+    lost; and the summary lines' counters, summed."""
+    reasons, notes, counters = collections.Counter(), collections.Counter(), collections.Counter()
+    n = valid = lost = 0
+    has_lost = False
+    for strides in strides_lists:
+        for s in strides:
+            n += 1
+            valid += bool(s.get("valid"))
+            if not s.get("valid"):
+                reasons.update(words(s.get("reason")) or ["?"])
+            notes.update(words(s.get("notes")))
+            if finite(s, "samples_lost") is not None:
+                has_lost = True
+                lost += int(s["samples_lost"])
+    for line in summaries:
+        counters.update(summary_counters(line))
+    return {"strides": n, "valid": valid, "invalid": n - valid,
+            "reasons": dict(sorted(reasons.items())), "notes": dict(sorted(notes.items())),
+            "samples_lost": lost if has_lost else None,
+            "counters": dict(sorted(counters.items()))}
 # ----------------------------------------------------------------------------- reading
 
 def need_file(path):
@@ -335,34 +611,34 @@ def sync_lag(pitch, gyr_y_dps):
     return best[1], best[0]
 
 
-def evaluate_gaitmap(args, binary, workdir):
+def gaitmap_reference(args):
+    """The gaitmap files, the IMU table, the reference strides, the mocap headings and the
+    synchronisation check."""
     d = args.gaitmap_dir
-    imu_path = os.path.join(d, "imu_sample.csv")
-    ref_path = os.path.join(d, "derived_mocap_stride_length_per_stride.csv")
-    mocap_path = os.path.join(d, "mocap_sample.csv")
-    for path in (imu_path, ref_path, mocap_path):
+    paths = {"imu": os.path.join(d, "imu_sample.csv"),
+             "ref": os.path.join(d, "derived_mocap_stride_length_per_stride.csv"),
+             "mocap": os.path.join(d, "mocap_sample.csv")}
+    for path in paths.values():
         need_file(path)
-    imu = two_header_table(imu_path, [(f, a) for f in FEET for a in AXES])
-    ref = read_reference(ref_path)
-    feet, rows, extras, runs, sync = {}, [], [], [], {}
+    imu = two_header_table(paths["imu"], [(f, a) for f in FEET for a in AXES])
+    ref = read_reference(paths["ref"])
+    headings, sync = {}, {}
     for foot in FEET:
-        heading, pitch = mocap_headings(mocap_path, foot)
-        sync[foot] = sync_lag(pitch, imu[(foot, "gyr_y")])
-        csv_path = os.path.join(workdir, f"gaitmap_{foot}.csv")
-        table = np.column_stack([imu["index"] / GAITMAP_RATE_HZ]
-                                + [imu[(foot, a)] for a in AXES])
-        np.savetxt(csv_path, table, delimiter=",", fmt="%.17g", comments="",
-                   header="time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n"
-                          f"# gaitmap imu_sample {foot}: time_s = index / 204.8 Hz; "
-                          "gyro deg/s, acc m/s^2")
-        strides, early, summary = run_gaitd(
-            binary, csv_path, ["--gyro-unit", "deg/s", "--accel-unit", "m/s2",
-                               "--rate", str(GAITMAP_RATE_HZ)],
-            args.passthrough, os.path.join(workdir, f"gaitmap_{foot}_strides.jsonl"),
-            f"{imu_path} ({foot})", os.path.join(workdir, f"gaitmap_{foot}_early.jsonl"))
-        early_of = {e["index"]: e for e in early}
-        runs.append(summary.replace(workdir + os.sep, ""))
-        refs = ref[foot]
+        headings[foot] = mocap_headings(paths["mocap"], foot)
+        sync[foot] = sync_lag(headings[foot][1], imu[(foot, "gyr_y")])
+    return {"paths": paths, "imu": imu, "ref": ref, "headings": headings, "sync": sync}
+
+
+def score_gaitmap(args, gref, runs):
+    """Score the strides of both feet (runs[foot]: strides, early) against motion capture."""
+    feet, rows, extras = {}, [], []
+    all_strides = []
+    for foot in FEET:
+        heading = gref["headings"][foot][0]
+        strides = runs[foot]["strides"]
+        all_strides.append(strides)
+        early_of = {e["index"]: e for e in runs[foot].get("early", [])}
+        refs = gref["ref"][foot]
         m = match(refs, strides, args.tolerance)
 
         def mocap_row(sample):
@@ -371,7 +647,7 @@ def evaluate_gaitmap(args, binary, workdir):
 
         # early: the early estimate (EARLY) of each matched stride that has one.
         err = {"all": [], "straight": [], "turning": [], "valid": [], "early": []}
-        invalid = []
+        invalid, gap_noted, lost = [], 0, 0
         for i, r in enumerate(refs):
             dh = wrap_deg(heading[mocap_row(r["end_sample"])]
                           - heading[mocap_row(r["start_sample"])])
@@ -395,6 +671,8 @@ def evaluate_gaitmap(args, binary, workdir):
                     err["valid"].append(e)
                 else:
                     invalid.append(row)
+                gap_noted += "gap" in words(s.get("notes"))
+                lost += int(finite(s, "samples_lost") or 0)
             rows.append(row)
         span = (refs[0]["start_s"], refs[-1]["end_s"]) if refs else (0.0, 0.0)
         used = set(m.values())
@@ -409,6 +687,7 @@ def evaluate_gaitmap(args, binary, workdir):
         feet[foot] = {"reference": len(refs), "estimated": len(strides), "matched": len(m),
                       "unmatched": len(refs) - len(m), "extra_walking": n_walk,
                       "extra_outside": n_out, "invalid_matched": len(invalid),
+                      "gap_noted_matched": gap_noted, "samples_lost_matched": lost,
                       "turning_reference": sum(1 for r in rows
                                                if r["foot"] == FOOT_SHORT[foot] and r["turning"]),
                       **stats(err["all"]), "straight": stats(err["straight"]),
@@ -416,7 +695,8 @@ def evaluate_gaitmap(args, binary, workdir):
                       "early": stats(err["early"]), "_err": err, "_invalid": invalid}
     both = {k: sum(feet[f][k] for f in FEET)
             for k in ("reference", "estimated", "matched", "unmatched", "extra_walking",
-                      "extra_outside", "invalid_matched", "turning_reference")}
+                      "extra_outside", "invalid_matched", "gap_noted_matched",
+                      "samples_lost_matched", "turning_reference")}
     cat = {g: sum((feet[f]["_err"][g] for f in FEET), []) for g in feet[FEET[0]]["_err"]}
     both.update(stats(cat["all"]), straight=stats(cat["straight"]),
                 turning=stats(cat["turning"]), valid_only=stats(cat["valid"]),
@@ -425,14 +705,25 @@ def evaluate_gaitmap(args, binary, workdir):
     for f in FEET:
         del feet[f]["_err"], feet[f]["_invalid"]
     both["left"], both["right"] = feet["left_sensor"], feet["right_sensor"]
-    both["sync_lag_ms"] = {FOOT_SHORT[f]: sync[f][0] * 1000 for f in FEET}
-    return both, {"rows": rows, "extras": extras, "invalid": invalid, "runs": runs,
-                  "sync": sync}
+    both["sync_lag_ms"] = {FOOT_SHORT[f]: gref["sync"][f][0] * 1000 for f in FEET}
+    both["counts"] = stride_counts(all_strides, [runs[f]["summary"] for f in FEET])
+    return both, {"rows": rows, "extras": extras, "invalid": invalid,
+                  "runs": [runs[f]["summary"] for f in FEET], "sync": gref["sync"],
+                  "notes": [runs[f]["note"] for f in FEET if runs[f].get("note")],
+                  "converted": any(runs[f].get("converted") for f in FEET)}
+
+
+def gaitmap_jobs(ctx, gref):
+    src = gref["paths"]["imu"]
+    return {("gaitmap", foot): (run_recording, ctx, "gaitmap", src, f"gaitmap_{foot}", foot,
+                                True) for foot in FEET}
+
 
 
 def report_gaitmap(g, det, args):
     out = ["## gaitmap: 2 × 20 m walk with a turn, motion-capture reference", ""]
     out += [f"- `{s}`" for s in det["runs"]]
+    out += [f"- note: {n}" for n in det.get("notes", [])]
     lags = ", ".join(f"{FOOT_SHORT[f]} {lag * 1000:+.1f} ms (r = {r:.3f})"
                      for f, (lag, r) in det["sync"].items())
     out += [f"- mocap/IMU synchronisation check (foot pitch rate, markers vs gyro; IMU − mocap "
@@ -486,45 +777,40 @@ def report_gaitmap(g, det, args):
     return "\n".join(out)
 
 
+
 # ----------------------------------------------------------------------------- x-io
 
-def convert_xio(src, dst):
-    """Write the offline CSV (original number text kept); returns the time column, s."""
+def read_xio_times(src):
+    """The "Time (s)" column of an x-io CSV, s."""
     with open(need_file(src)) as f:
-        header = [h.strip().strip('"') for h in f.readline().strip().split(",")]
-        lower = [h.lower() for h in header]
-        missing = [c for c in XIO_COLUMNS if c.lower() not in lower]
-        if missing:
-            raise Failure(f"{src}: missing columns: {', '.join(missing)}")
-        idx = [lower.index(c.lower()) for c in XIO_COLUMNS]
-        times = []
-        with open(dst, "w") as o:
-            o.write("time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n"
-                    f"# {os.path.basename(src)}: time s, gyro deg/s, acc g\n")
-            for n, line in enumerate(f, 2):
-                if not line.strip():
-                    continue
-                fields = line.strip().split(",")
-                try:
-                    times.append(float(fields[idx[0]]))
-                    o.write(",".join(fields[i] for i in idx) + "\n")
-                except (ValueError, IndexError):
-                    raise Failure(f"{src}:{n}: bad row")
-    if not times:
+        header = [h.strip().strip('"').lower() for h in f.readline().strip().split(",")]
+    if XIO_COLUMNS[0].lower() not in header:
+        raise Failure(f"{src}: missing column {XIO_COLUMNS[0]}")
+    col = header.index(XIO_COLUMNS[0].lower())
+    try:
+        t = np.loadtxt(src, delimiter=",", skiprows=1, usecols=[col], ndmin=1)
+    except ValueError as e:
+        raise Failure(f"{src}: not a table of numbers: {e}")
+    if t.size == 0:
         raise Failure(f"{src}: no data rows")
-    return np.asarray(times)
+    return t
 
 
-def evaluate_xio(args, binary, workdir, key, name):
+def xio_jobs(ctx, args):
+    jobs = {}
+    for key, name in XIO_WALKS:
+        src = need_file(os.path.join(args.xio_dir, name))
+        traj = os.path.join(ctx["workdir"], f"{key}_trajectory.csv")
+        jobs[key] = (run_recording, ctx, "xio", src, key, None, False, ["--trajectory", traj])
+    return jobs
+
+
+def score_xio(args, ctx, key, name, run):
     src = os.path.join(args.xio_dir, name)
-    csv_path = os.path.join(workdir, f"{key}.csv")
-    traj_path = os.path.join(workdir, f"{key}_trajectory.csv")
-    t = convert_xio(src, csv_path)
+    traj_path = os.path.join(ctx["workdir"], f"{key}_trajectory.csv")
+    t = read_xio_times(src)
     dt = np.diff(t)
-    strides, _, summary = run_gaitd(
-        binary, csv_path, ["--gyro-unit", "deg/s", "--accel-unit", "g",
-                           "--trajectory", traj_path],
-        args.passthrough, os.path.join(workdir, f"{key}_strides.jsonl"), src)
+    strides, summary = run["strides"], run["summary"]
     # No rows when no foot-flat was found (no origin): the loop figures are then n/a.
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
@@ -553,10 +839,10 @@ def evaluate_xio(args, binary, workdir, key, name):
         "closing_drift_error_mm": drift_err_mm,
         "trajectory_rows": int(traj.shape[0]),
         "trajectory_time_steps_back": int(np.count_nonzero(np.diff(traj[:, 0]) < 0)),
+        "counts": stride_counts([strides], [summary]),
     }
-    return res, {"summary": summary.replace(workdir + os.sep, ""), "strides": strides,
-                 "traj": traj, "source": src}
-
+    return res, {"summary": summary, "strides": strides, "traj": traj, "source": src,
+                 "note": run["note"], "converted": run["converted"]}
 
 def best_heading_drift(p):
     """A diagnostic, not a correction: the heading drift, growing linearly with the distance
@@ -602,11 +888,281 @@ def report_xio(key, r, det):
          f"{fmt(r['closing_drift_error_mm'], '.0f')} mm"],
     ]
     out = [f"## x-io {title}: {os.path.basename(det['source'])}", "",
-           f"- `{det['summary']}`", "", md_table(["figure", "value"], rows), ""]
+           f"- `{det['summary']}`"] + ([f"- note: {det['note']}"] if det.get("note") else []) + [
+           "", md_table(["figure", "value"], rows), ""]
     if r["trajectory_rows"] != r["samples"] or r["trajectory_time_steps_back"]:
         out += [f"Note: the trajectory has {r['trajectory_rows']} rows for {r['samples']} "
                 f"samples; its time steps back {r['trajectory_time_steps_back']} time(s).", ""]
     return "\n".join(out)
+
+
+# ----------------------------------------------------------------------------- ipol-gait
+
+def ipol_trials(d):
+    """[(subject, trial, meta, {side: path})] sorted by subject and trial."""
+    out = []
+    if not os.path.isdir(d):
+        raise Failure(f"{d}: not found")
+    for name in os.listdir(d):
+        m = re.fullmatch(r"(\d+)-(\d+)\.json", name)
+        if not m:
+            continue
+        path = os.path.join(d, name)
+        try:
+            with open(path) as f:
+                meta = json.load(f)
+        except json.JSONDecodeError as e:
+            raise Failure(f"{path}:{e.lineno}: not JSON: {e.msg}")
+        for k in ("TrialBoundaries", "UTurnBoundaries", "LeftFootEvents", "RightFootEvents"):
+            if k not in meta:
+                raise Failure(f"{path}: no {k}")
+        files = {side: need_file(os.path.join(d, f"{m.group(1)}-{m.group(2)}_{suffix}.txt"))
+                 for suffix, side in IPOL_SIDES}
+        out.append((int(m.group(1)), int(m.group(2)), meta, files))
+    if not out:
+        raise Failure(f"{d}: no S-T.json trials")
+    return sorted(out, key=lambda x: (x[0], x[1]))
+
+
+def ipol_jobs(ctx, trials):
+    return {("ipol", s, t, side): (run_recording, ctx, "ipol", files[side], f"ipol_{s}-{t}_{side}")
+            for s, t, _, files in trials for side in files}
+
+
+def motion_mid(s):
+    return (s["t_heel_off_s"] + s["t_end_s"]) / 2.0
+
+
+def score_ipol_foot(meta, side, strides, tol, rate=100.0):
+    """One foot recording of one trial against its annotated steps (rules: the docstring)."""
+    steps = [(fo / rate, fs / rate) for fo, fs in meta[f"{side}FootEvents"]]
+    tb0, tb1 = (x / rate for x in meta["TrialBoundaries"])
+    u0, u1 = (x / rate for x in meta["UTurnBoundaries"])
+    mids = [motion_mid(s) for s in strides]
+    pairs = sorted((abs(mj - (fo + fs) / 2), i, j) for i, (fo, fs) in enumerate(steps)
+                   for j, mj in enumerate(mids) if fo - tol <= mj <= fs + tol)
+    step_of, stride_of = {}, {}
+    for _, i, j in pairs:
+        if i not in step_of and j not in stride_of:
+            step_of[i], stride_of[j] = j, i
+    uturn = [u0 <= (fo + fs) / 2 <= u1 for fo, fs in steps]
+    in_trial = [j in stride_of or tb0 - tol <= mj <= tb1 + tol for j, mj in enumerate(mids)]
+    r = {"steps_straight": sum(not u for u in uturn), "steps_uturn": sum(uturn),
+         "found_straight": sum(1 for i in step_of if not uturn[i]),
+         "found_uturn": sum(1 for i in step_of if uturn[i]),
+         "strides": len(strides), "valid": sum(1 for s in strides if s.get("valid")),
+         "in_trial": sum(in_trial), "outside_trial": len(strides) - sum(in_trial),
+         "in_trial_valid": sum(1 for j, s in enumerate(strides) if in_trial[j] and s.get("valid")),
+         "matched": len(step_of),
+         "matched_invalid_reasons": collections.Counter(),
+         "stride_time_err_ms": [], "stride_time_source": collections.Counter(),
+         "ic_err_ms": [], "fc_err_ms": []}
+    r["in_trial_invalid"] = r["in_trial"] - r["in_trial_valid"]
+    r["matched_invalid"] = 0
+    for i, j in step_of.items():
+        s = strides[j]
+        if not s.get("valid"):
+            r["matched_invalid"] += 1
+            r["matched_invalid_reasons"].update(words(s.get("reason")) or ["?"])
+        t_ic, t_fc = finite(s, "t_ic_s"), finite(s, "t_fc_s")
+        if t_ic is not None:
+            r["ic_err_ms"].append((t_ic - steps[i][1]) * 1000.0)
+        if t_fc is not None:
+            r["fc_err_ms"].append((t_fc - steps[i][0]) * 1000.0)
+        if i + 1 in step_of:
+            a, b = s, strides[step_of[i + 1]]
+            ia, ib = finite(a, "t_ic_s"), finite(b, "t_ic_s")
+            if ia is not None and ib is not None:
+                est, src = ib - ia, "t_ic_s"
+            else:  # the foot-flat onsets that follow the two foot strikes
+                est, src = b["t_end_s"] - a["t_end_s"], "t_end_s"
+            r["stride_time_source"][src] += 1
+            r["stride_time_err_ms"].append((est - (steps[i + 1][1] - steps[i][1])) * 1000.0)
+    r["legs_m"] = [sum(s["length_m"] for s, mj in zip(strides, mids)
+                       if s.get("valid") and lo <= mj <= hi) for lo, hi in ((tb0, u0), (u1, tb1))]
+    r["uturn_heading_deg"] = sum(s.get("heading_change_deg") or 0.0 for s, mj in zip(strides, mids)
+                                 if u0 - IPOL_UTURN_MARGIN_S <= mj <= u1 + IPOL_UTURN_MARGIN_S)
+    return r
+
+
+def pct(a, b):
+    return 100.0 * a / b if b else None
+
+
+def ms_stats(e):
+    e = np.asarray(e, dtype=float)
+    if e.size == 0:
+        return {"n": 0, "mean_ms": None, "sd_ms": None, "mae_ms": None}
+    return {"n": int(e.size), "mean_ms": float(e.mean()),
+            "sd_ms": float(e.std(ddof=1)) if e.size > 1 else 0.0,
+            "mae_ms": float(np.abs(e).mean())}
+
+
+def quantile(x, q):
+    return float(np.percentile(x, q)) if len(x) else None
+
+
+def aggregate_ipol(recs):
+    """The ipol figures over recs: [(subject, trial, {side: score})]."""
+    feet = [(s, t, side, r) for s, t, byside in recs for side, r in byside.items()]
+    tot = collections.Counter()
+    for *_, r in feet:
+        for k in ("steps_straight", "steps_uturn", "found_straight", "found_uturn", "strides",
+                  "valid", "in_trial", "outside_trial", "in_trial_valid", "in_trial_invalid",
+                  "matched", "matched_invalid"):
+            tot[k] += r[k]
+    reasons, sources = collections.Counter(), collections.Counter()
+    st, ic, fc = [], [], []
+    for *_, r in feet:
+        reasons.update(r["matched_invalid_reasons"])
+        sources.update(r["stride_time_source"])
+        st += r["stride_time_err_ms"]
+        ic += r["ic_err_ms"]
+        fc += r["fc_err_ms"]
+    legs = [leg for *_, r in feet for leg in r["legs_m"]]
+    lr = []
+    for _, _, byside in recs:
+        if "Left" in byside and "Right" in byside:
+            for a, b in zip(byside["Left"]["legs_m"], byside["Right"]["legs_m"]):
+                if a + b > 0:
+                    lr.append(100.0 * abs(a - b) / ((a + b) / 2))
+    turn_err = [abs(abs(r["uturn_heading_deg"]) - 180.0) for *_, r in feet]
+    steps = tot["steps_straight"] + tot["steps_uturn"]
+    found = tot["found_straight"] + tot["found_uturn"]
+    src = ("t_ic_s" if sources and not sources["t_end_s"] else
+           "t_end_s" if sources and not sources["t_ic_s"] else
+           "mixed" if sources else None)
+    st_stats = ms_stats(st)
+    return {
+        "recordings": len(feet),
+        "no_stride_recordings": sum(1 for *_, r in feet if r["strides"] == 0),
+        "no_valid_recordings": sum(1 for *_, r in feet if r["valid"] == 0),
+        "no_stride_names": [f"{s}-{t} {side.lower()}" for s, t, side, r in feet
+                            if r["strides"] == 0],
+        "no_valid_names": [f"{s}-{t} {side.lower()}" for s, t, side, r in feet
+                           if r["valid"] == 0 and r["strides"] > 0],
+        "steps": steps, "steps_found": found, "steps_found_pct": pct(found, steps),
+        "steps_straight": tot["steps_straight"], "found_straight": tot["found_straight"],
+        "steps_found_straight_pct": pct(tot["found_straight"], tot["steps_straight"]),
+        "steps_uturn": tot["steps_uturn"], "found_uturn": tot["found_uturn"],
+        "steps_found_uturn_pct": pct(tot["found_uturn"], tot["steps_uturn"]),
+        "strides": tot["strides"], "valid": tot["valid"], "invalid": tot["strides"] - tot["valid"],
+        "strides_in_trial": tot["in_trial"], "strides_outside_trial": tot["outside_trial"],
+        "in_trial_valid": tot["in_trial_valid"], "in_trial_invalid": tot["in_trial_invalid"],
+        "matched": tot["matched"], "unmatched_in_trial": tot["in_trial"] - tot["matched"],
+        "matched_invalid": tot["matched_invalid"],
+        "matched_invalid_reasons": dict(sorted(reasons.items())),
+        "precision_pct": pct(tot["matched"], tot["in_trial"]),
+        "stride_time_pairs": st_stats["n"], "stride_time_source": src,
+        "stride_time_source_counts": dict(sorted(sources.items())),
+        "stride_time_mae_ms": st_stats["mae_ms"], "stride_time_mean_ms": st_stats["mean_ms"],
+        "ic": ms_stats(ic), "fc": ms_stats(fc),
+        "legs": len(legs), "legs_median_m": quantile(legs, 50), "legs_p5_m": quantile(legs, 5),
+        "legs_min_m": float(min(legs)) if legs else None,
+        "legs_below_8m": sum(1 for x in legs if x < IPOL_SHORT_LEG_M),
+        "lr_pairs": len(lr), "lr_diff_median_pct": quantile(lr, 50),
+        "lr_diff_p95_pct": quantile(lr, 95),
+        "uturns": len(turn_err), "uturn_heading_median_err_deg": quantile(turn_err, 50),
+        "uturn_heading_p95_err_deg": quantile(turn_err, 95),
+        "_legs": legs, "_lr": lr, "_turn_err": turn_err, "_ic": ic, "_fc": fc, "_st": st,
+    }
+
+
+def evaluate_ipol(args, trials, runs):
+    recs = []
+    for s, t, meta, files in trials:
+        byside = {side: score_ipol_foot(meta, side, runs[("ipol", s, t, side)]["strides"],
+                                        args.ipol_tolerance) for side in files}
+        recs.append((s, t, byside))
+    res = aggregate_ipol(recs)
+    res["subjects"] = {}
+    for subj in sorted({s for s, _, _ in recs}):
+        sub = aggregate_ipol([r for r in recs if r[0] == subj])
+        res["subjects"][str(subj)] = {k: v for k, v in sub.items() if not k.startswith("_")
+                                      and k not in ("no_stride_names", "no_valid_names")}
+    keys = [k for k in runs if k[0] == "ipol"]
+    res["counts"] = stride_counts([runs[k]["strides"] for k in keys],
+                                  [runs[k]["summary"] for k in keys])
+    det = {"private": {k: res.pop(k) for k in [k for k in res if k.startswith("_")]},
+           "notes": [runs[k]["note"] for k in keys if runs[k]["note"]],
+           "converted": sum(1 for k in keys if runs[k]["converted"]), "runs": len(keys)}
+    return res, det
+
+
+def report_ipol(r, det, args):
+    out = ["## ipol-gait: 13 subjects, 76 trials, both feet (Xsens MTw, 100 Hz), annotated steps",
+           "",
+           f"- {det['runs']} recordings, each `gaitd-offline --input F "
+           f"{' '.join(UNIT_ARGS['ipol'])}`, time = PacketCounter / 100 s; "
+           + (f"{det['converted']} converted to gaitd's CSV" if det["converted"]
+              else "the originals read by gaitd-offline itself")]
+    out += [f"- note: {n}" for n in det["notes"][:5]]
+    if len(det["notes"]) > 5:
+        out.append(f"- … and {len(det['notes']) - 5} more such notes")
+    out += [f"- matching window: [foot_off − {args.ipol_tolerance:g} s, foot_strike + "
+            f"{args.ipol_tolerance:g} s] around the stride's motion midpoint", ""]
+    reasons = ", ".join(f"{k} {v}" for k, v in r["matched_invalid_reasons"].items()) or "none"
+    rows = [
+        ["recordings (foot × trial)", r["recordings"]],
+        ["recordings with no stride / with no valid stride",
+         f"{r['no_stride_recordings']} / {r['no_valid_recordings']}"
+         + (f" ({', '.join(r['no_stride_names'] + r['no_valid_names'])})"
+            if r["no_stride_names"] or r["no_valid_names"] else "")],
+        ["annotated steps: found / all", f"{r['steps_found']} / {r['steps']} "
+                                         f"({fmt(r['steps_found_pct'], '.2f')} %)"],
+        ["— straight", f"{r['found_straight']} / {r['steps_straight']} "
+                       f"({fmt(r['steps_found_straight_pct'], '.2f')} %)"],
+        ["— U-turn", f"{r['found_uturn']} / {r['steps_uturn']} "
+                     f"({fmt(r['steps_found_uturn_pct'], '.2f')} %)"],
+        ["strides: all (valid / invalid)", f"{r['strides']} ({r['valid']} / {r['invalid']})"],
+        ["strides in the trial (valid / invalid)",
+         f"{r['strides_in_trial']} ({r['in_trial_valid']} / {r['in_trial_invalid']})"],
+        ["strides outside the trial (standing; not errors)", r["strides_outside_trial"]],
+        ["precision: matched / strides in the trial",
+         f"{r['matched']} / {r['strides_in_trial']} ({fmt(r['precision_pct'], '.2f')} %); "
+         f"{r['unmatched_in_trial']} extra"],
+        ["matched strides that are invalid", f"{r['matched_invalid']} ({reasons})"],
+        ["stride time: MAE (mean), ms, pairs, from",
+         f"{fmt(r['stride_time_mae_ms'])} ({fmt(r['stride_time_mean_ms'], '+.1f')}), "
+         f"{r['stride_time_pairs']} pairs, "
+         + (", ".join(f"{k} {v}" for k, v in r["stride_time_source_counts"].items()) or "—")],
+    ]
+    for name, key, ev in (("IC (t_ic_s − foot_strike)", "ic", "t_ic_s"),
+                          ("FC (t_fc_s − foot_off)", "fc", "t_fc_s")):
+        e = r[key]
+        rows.append([f"{name}: bias / SD / MAE, ms",
+                     f"{fmt(e['mean_ms'], '+.1f')} / {fmt(e['sd_ms'])} / {fmt(e['mae_ms'])}"
+                     + (f" (n = {e['n']})" if e["n"] else f" (no stride has a finite {ev})")])
+    rows += [
+        ["10 m legs: median / 5th percentile / min, m",
+         f"{fmt(r['legs_median_m'], '.2f')} / {fmt(r['legs_p5_m'], '.2f')} / "
+         f"{fmt(r['legs_min_m'], '.2f')} (n = {r['legs']})"],
+        [f"legs below {IPOL_SHORT_LEG_M:g} m", r["legs_below_8m"]],
+        ["left vs right per leg, \\|L−R\\| / mean: median / 95th percentile, %",
+         f"{fmt(r['lr_diff_median_pct'], '.2f')} / {fmt(r['lr_diff_p95_pct'], '.2f')} "
+         f"(n = {r['lr_pairs']})"],
+        ["U-turn heading error \\|\\|Σ\\| − 180°\\|: median / 95th percentile, °",
+         f"{fmt(r['uturn_heading_median_err_deg'])} / {fmt(r['uturn_heading_p95_err_deg'])} "
+         f"(n = {r['uturns']})"],
+    ]
+    out += [md_table(["figure", "value"], rows), ""]
+    srows = []
+    for subj, x in r["subjects"].items():
+        srows.append([subj, x["recordings"],
+                      f"{x['steps_found']} / {x['steps']} ({fmt(x['steps_found_pct'], '.1f')})",
+                      fmt(x["steps_found_straight_pct"], ".1f"),
+                      fmt(x["steps_found_uturn_pct"], ".1f"),
+                      f"{fmt(x['precision_pct'], '.1f')}", x["matched_invalid"],
+                      fmt(x["stride_time_mae_ms"]), fmt(x["legs_median_m"], ".2f"),
+                      fmt(x["legs_min_m"], ".2f"), fmt(x["lr_diff_median_pct"], ".2f"),
+                      fmt(x["uturn_heading_median_err_deg"])])
+    out += ["### Per subject", "",
+            md_table(["subject", "recordings", "steps found (%)", "straight %", "U-turn %",
+                      "precision %", "matched invalid", "stride time MAE ms",
+                      "leg median m", "leg min m", "L/R median %", "U-turn error median °"],
+                     srows), ""]
+    return "\n".join(out)
+
 
 
 # ----------------------------------------------------------------------------- summary
@@ -652,11 +1208,7 @@ def report_summary(s):
 
 # ----------------------------------------------------------------------------- plots
 
-def write_plots(d, gdet, xdets, summary):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    os.makedirs(d, exist_ok=True)
+def write_gaitmap_plots(d, gdet, summary, plt):
     rows = [r for r in gdet["rows"] if "est" in r]
     colour = {"left": "tab:blue", "right": "tab:orange"}
 
@@ -701,6 +1253,15 @@ def write_plots(d, gdet, xdets, summary):
     fig.savefig(os.path.join(d, "gaitmap_bland_altman.png"), dpi=120)
     plt.close(fig)
 
+
+def write_plots(d, gdet, xdets, summary):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    os.makedirs(d, exist_ok=True)
+    if gdet is not None:
+        write_gaitmap_plots(d, gdet, summary, plt)
+
     for key, det in xdets.items():
         t = det["traj"]
         fig, ax = plt.subplots(figsize=(6, 6))
@@ -723,10 +1284,215 @@ def write_plots(d, gdet, xdets, summary):
         plt.close(fig)
 
 
+# ----------------------------------------------------------------------------- goals and counts
+
+def verdict(ok):
+    return "—" if ok is None else ("met" if ok else "**not met**")
+
+
+def report_goals(s):
+    """The summary of every corpus against the goals of issue 26 (the top of the report)."""
+    rows = []
+
+    def add(corpus, figure, value, goal="", ok=None):
+        rows.append([corpus, figure, value, goal, verdict(ok) if goal else ""])
+
+    def le(v, lim):
+        return None if v is None else v <= lim
+
+    def ge(v, lim):
+        return None if v is None else v >= lim
+
+    if "gaitmap" in s:
+        g = s["gaitmap"]
+        add("gaitmap", "reference strides matched", f"{g['matched']} / {g['reference']}",
+            f"{g['reference']} / {g['reference']}", g["matched"] == g["reference"])
+        add("gaitmap", "extra strides during walking / outside (standing)",
+            f"{g['extra_walking']} / {g['extra_outside']}", "0 during walking",
+            g["extra_walking"] == 0)
+        add("gaitmap", "stride length MAE, cm", fmt(g["mae_cm"], ".2f"), "≤ 1.9",
+            le(g["mae_cm"], 1.9))
+        add("gaitmap", "stride length bias / SD, cm",
+            f"{fmt(g['mean_cm'], '+.2f')} / {fmt(g['sd_cm'], '.2f')}")
+        add("gaitmap", "matched strides that are invalid", g["invalid_matched"])
+    for key, label, goal in (("xio_short", "x-io short", 42.0), ("xio_long", "x-io long", 447.0)):
+        if key in s:
+            x = s[key]
+            add(label, "strides (invalid)", f"{x['strides']} ({x['invalid']})")
+            add(label, "final position error, mm", fmt(x["final_error_mm"], ".1f"),
+                f"≤ {goal:.0f}", le(x["final_error_mm"], goal))
+    if "ipol" in s:
+        p = s["ipol"]
+        add("ipol-gait", "recordings with no stride / no valid stride",
+            f"{p['no_stride_recordings']} / {p['no_valid_recordings']} of {p['recordings']}",
+            "0 with no stride", p["no_stride_recordings"] == 0)
+        add("ipol-gait", "steps found, straight",
+            f"{fmt(p['steps_found_straight_pct'], '.2f')} % ({p['found_straight']} / "
+            f"{p['steps_straight']})", "≥ 99.5 %", ge(p["steps_found_straight_pct"], 99.5))
+        add("ipol-gait", "steps found, U-turn",
+            f"{fmt(p['steps_found_uturn_pct'], '.2f')} % ({p['found_uturn']} / "
+            f"{p['steps_uturn']})", "≥ 97 %", ge(p["steps_found_uturn_pct"], 97.0))
+        add("ipol-gait", "precision (matched / strides in the trial)",
+            f"{fmt(p['precision_pct'], '.2f')} % ({p['matched']} / {p['strides_in_trial']})",
+            "≥ 99.5 %", ge(p["precision_pct"], 99.5))
+        add("ipol-gait", "strides in the trial valid / invalid; matched invalid; outside",
+            f"{p['in_trial_valid']} / {p['in_trial_invalid']}; {p['matched_invalid']}; "
+            f"{p['strides_outside_trial']}")
+        add("ipol-gait", f"stride time MAE, ms (from {p['stride_time_source'] or '—'})",
+            fmt(p["stride_time_mae_ms"]), "≤ 10", le(p["stride_time_mae_ms"], 10.0))
+        for k, name in (("ic", "IC"), ("fc", "FC")):
+            e = p[k]
+            add("ipol-gait", f"{name} timing MAE (bias / SD), ms",
+                f"{fmt(e['mae_ms'])} ({fmt(e['mean_ms'], '+.1f')} / {fmt(e['sd_ms'])})"
+                if e["n"] else "—", "≤ 20", le(e["mae_ms"], 20.0))
+        add("ipol-gait", "left vs right per leg: median / 95th percentile, %",
+            f"{fmt(p['lr_diff_median_pct'], '.2f')} / {fmt(p['lr_diff_p95_pct'], '.2f')}",
+            "≤ 1.5 / ≤ 4",
+            None if p["lr_diff_median_pct"] is None else
+            p["lr_diff_median_pct"] <= 1.5 and p["lr_diff_p95_pct"] <= 4.0)
+        add("ipol-gait", "10 m legs: median (5th percentile, min), m",
+            f"{fmt(p['legs_median_m'], '.2f')} ({fmt(p['legs_p5_m'], '.2f')}, "
+            f"{fmt(p['legs_min_m'], '.2f')})", "9.5–10.2",
+            None if p["legs_median_m"] is None else 9.5 <= p["legs_median_m"] <= 10.2)
+        add("ipol-gait", f"legs below {IPOL_SHORT_LEG_M:g} m", f"{p['legs_below_8m']} of "
+            f"{p['legs']}", "0", p["legs_below_8m"] == 0)
+        add("ipol-gait", "U-turn heading error: median (95th percentile), °",
+            f"{fmt(p['uturn_heading_median_err_deg'])} "
+            f"({fmt(p['uturn_heading_p95_err_deg'])})", "≤ 4",
+            le(p["uturn_heading_median_err_deg"], 4.0))
+    return "\n".join(["## Summary: every corpus against the goals (issue 26)", "",
+                      md_table(["corpus", "figure", "measured", "goal", ""], rows), ""])
+
+
+def report_counts(s):
+    """Why strides are invalid: the stride JSON's counts and the summary lines' counters."""
+    rows = []
+    for key, label in (("gaitmap", "gaitmap"), ("xio_short", "x-io short"),
+                       ("xio_long", "x-io long"), ("ipol", "ipol-gait")):
+        if key not in s:
+            continue
+        c = s[key]["counts"]
+        rows.append([label, c["strides"], c["valid"], c["invalid"],
+                     ", ".join(f"{k} {v}" for k, v in c["reasons"].items()) or "—",
+                     ", ".join(f"{k} {v}" for k, v in c["notes"].items()) or "—",
+                     fmt(c["samples_lost"], "d"),
+                     ", ".join(f"{k}={v}" for k, v in c["counters"].items()) or "—"])
+    return "\n".join(["## Strides and their reasons, per corpus", "",
+                      "Reasons: the words of `reason` over the invalid strides (a stride may "
+                      "have several); counters: gaitd-offline's summary lines, summed.", "",
+                      md_table(["corpus", "strides", "valid", "invalid", "reasons", "notes",
+                                "samples lost", "summary counters"], rows), ""])
+
+
 # ----------------------------------------------------------------------------- limits
 
-def check_limits(path, summary):
-    """Violations as messages; raises Failure for an unreadable file or unknown keys."""
+# What --write-limits writes: (section, figure, which limit, slack). The figure is a key of
+# the summary (--json); "a.b" is b inside a. Slack:
+#   ("count", k, rel)      an integer, worse by max(k, ceil(rel * value))
+#   ("rel", rel, least, d) worse by max(rel * |value|, least), rounded outward to d decimals
+#   ("steps", k, of, d)    a percentage of the count `of`: worse by k of them (100 k / of %)
+#   ("abs", a, d)          worse by a
+# "abs_max" limits |value|. A figure that is not measured (None) gets no limit.
+LIMIT_SPEC = [
+    ("gaitmap", "matched", "min", ("count", 0, 0.0)),
+    ("gaitmap", "extra_walking", "max", ("count", 0, 0.0)),
+    ("gaitmap", "mae_cm", "max", ("rel", 0.10, 0.1, 1)),
+    ("gaitmap", "mean_cm", "abs_max", ("rel", 0.10, 0.3, 1)),
+    ("gaitmap", "sd_cm", "max", ("rel", 0.10, 0.1, 1)),
+    ("gaitmap", "early.n", "min", ("count", 2, 0.0)),
+    ("gaitmap", "early.mae_cm", "max", ("rel", 0.10, 0.1, 1)),
+    ("xio_short", "strides", "min", ("count", 1, 0.1)),
+    ("xio_short", "final_error_mm", "max", ("rel", 0.10, 2.0, 0)),
+    ("xio_long", "strides", "min", ("count", 1, 0.1)),
+    ("xio_long", "final_error_mm", "max", ("rel", 0.10, 2.0, 0)),
+    ("ipol", "no_stride_recordings", "max", ("count", 1, 0.1)),
+    ("ipol", "no_valid_recordings", "max", ("count", 2, 0.1)),
+    ("ipol", "steps_found_straight_pct", "min", ("steps", 3, "steps_straight", 2)),
+    ("ipol", "steps_found_uturn_pct", "min", ("steps", 3, "steps_uturn", 2)),
+    ("ipol", "precision_pct", "min", ("steps", 3, "strides_in_trial", 2)),
+    ("ipol", "stride_time_mae_ms", "max", ("rel", 0.10, 0.5, 1)),
+    ("ipol", "ic.mae_ms", "max", ("rel", 0.10, 1.0, 1)),
+    ("ipol", "fc.mae_ms", "max", ("rel", 0.10, 1.0, 1)),
+    ("ipol", "legs_median_m", "min", ("abs", 0.3, 2)),
+    ("ipol", "legs_median_m", "max", ("abs", 0.3, 2)),
+    ("ipol", "legs_p5_m", "min", ("abs", 0.5, 2)),
+    ("ipol", "legs_below_8m", "max", ("count", 2, 0.1)),
+    ("ipol", "lr_diff_median_pct", "max", ("rel", 0.10, 0.2, 2)),
+    ("ipol", "lr_diff_p95_pct", "max", ("rel", 0.10, 0.5, 2)),
+    ("ipol", "uturn_heading_median_err_deg", "max", ("rel", 0.10, 0.5, 1)),
+    ("ipol", "uturn_heading_p95_err_deg", "max", ("rel", 0.10, 1.0, 1)),
+]
+
+
+def limit_value(value, side, slack, section):
+    kind = slack[0]
+    worse = -1.0 if side == "min" else 1.0
+    if side == "abs_max":
+        value = abs(value)
+    if kind == "count":
+        return int(value + worse * max(slack[1], math.ceil(slack[2] * value)))
+    if kind == "rel":
+        x, d = value + worse * max(slack[1] * abs(value), slack[2]), slack[3]
+    elif kind == "steps":
+        of = section.get(slack[2]) or 0
+        x, d = value + worse * (100.0 * slack[1] / of if of else 0.0), slack[3]
+    else:
+        x, d = value + worse * slack[1], slack[2]
+    f = 10.0 ** d
+    x = (math.floor(x * f + 1e-9) if worse < 0 else math.ceil(x * f - 1e-9)) / f
+    return int(x) if d == 0 else round(x, d)
+
+
+def measured_limits(summary):
+    out = {}
+    for section, key, side, slack in LIMIT_SPEC:
+        if section not in summary:
+            continue
+        *path, last = key.split(".")
+        fig = summary[section]
+        for p in path:
+            fig = fig.get(p, {})
+        value = fig.get(last)
+        if value is None:
+            continue
+        limit = limit_value(value, side, slack, summary[section])
+        if side == "min" and value >= 0 and limit <= 0:
+            continue  # a figure that cannot be negative: no limit to fail
+        dst = out.setdefault(section, {})
+        for p in path:
+            dst = dst.setdefault(p, {})
+        dst[("abs_" + last + "_max") if side == "abs_max" else f"{last}_{side}"] = limit
+    return out
+
+
+def write_limits(path, summary, only):
+    """Write the measured figures with their slack; the sections of corpora not run are
+    kept from the file if it exists."""
+    old = {}
+    if os.path.exists(path):
+        try:
+            with open(path) as f:
+                old = json.load(f)
+        except (OSError, json.JSONDecodeError) as e:
+            raise Failure(f"{path}: cannot keep its other sections: {e}")
+    new = {"_comment": "Written by scripts/accuracy.py --write-limits (the measured figures, "
+                       "each made worse by the slack of LIMIT_SPEC in the script); checked by "
+                       "--check, see docs/accuracy.md."}
+    measured = measured_limits(summary)
+    for section in ("gaitmap", "xio_short", "xio_long", "ipol"):
+        if SECTION_CORPUS[section] in only:
+            if section in measured:
+                new[section] = measured[section]
+        elif section in old:
+            new[section] = old[section]
+    with open(path, "w") as f:
+        json.dump(new, f, indent=2)
+        f.write("\n")
+
+
+def check_limits(path, summary, only=CORPORA):
+    """Violations as messages; raises Failure for an unreadable file or unknown keys.
+    Keys starting with "_" are comments; sections of corpora not in `only` are skipped."""
     try:
         with open(path) as f:
             limits = json.load(f)
@@ -734,6 +1500,10 @@ def check_limits(path, summary):
         raise Failure(f"{path}: {e.strerror}")
     except json.JSONDecodeError as e:
         raise Failure(f"{path}:{e.lineno}: not JSON: {e.msg}")
+    if not isinstance(limits, dict):
+        raise Failure(f"{path}: not a JSON object")
+    limits = {k: v for k, v in limits.items()
+              if not k.startswith("_") and SECTION_CORPUS.get(k, k) in only}
     unknown, violations = [], []
 
     def walk(lim, fig, prefix):
@@ -741,6 +1511,8 @@ def check_limits(path, summary):
             unknown.append(prefix.rstrip(".") + " (not an object)")
             return
         for k, v in lim.items():
+            if k.startswith("_"):
+                continue
             name = prefix + k
             if isinstance(v, dict):
                 if isinstance(fig.get(k), dict):
@@ -770,50 +1542,290 @@ def check_limits(path, summary):
     return violations
 
 
+# ----------------------------------------------------------------------------- the gap experiment
+
+def gap_mask(n, frac, rng, keep):
+    """Samples to drop: bursts of 1..10 (uniform) at uniform starts, never in the first or
+    last `keep` samples, until round(frac * n) are dropped (bursts may touch)."""
+    drop = np.zeros(n, dtype=bool)
+    target = int(round(frac * n))
+    lo, hi = keep, n - keep
+    if hi - lo < 10 + target:
+        raise Failure(f"a recording of {n} samples is too short to drop {frac:.0%}")
+    count = 0
+    while count < target:
+        length = int(rng.integers(1, 11))
+        start = int(rng.integers(lo, hi - length + 1))
+        count += int(np.count_nonzero(~drop[start:start + length]))
+        drop[start:start + length] = True
+    return drop
+
+
+def longest_run(mask):
+    best = cur = 0
+    for x in mask:
+        cur = cur + 1 if x else 0
+        best = max(best, cur)
+    return best
+
+
+def gap_run(ctx, gref, loss_pct, seed, foot):
+    """Write gaitmap's FOOT with a time column and loss_pct % of its samples dropped; run."""
+    imu = gref["imu"]
+    n = imu["index"].size
+    keep = math.ceil(GAITMAP_RATE_HZ)  # one second
+    foot_no = FEET.index(foot)
+    rng = np.random.default_rng([seed, int(round(loss_pct * 1000)), foot_no])
+    drop = (gap_mask(n, loss_pct / 100.0, rng, keep) if loss_pct > 0
+            else np.zeros(n, dtype=bool))
+    tag = f"gaps_{loss_pct:g}_{seed}_{foot}"
+    path = os.path.join(ctx["workdir"], tag + ".csv")
+    table = np.column_stack([imu["index"] / GAITMAP_RATE_HZ] + [imu[(foot, a)] for a in AXES])
+    with open(path, "w") as f:
+        f.write(OFFLINE_HEADER + "\n")
+        f.write(f"# gaitmap imu_sample {foot}: time_s = index / 204.8 Hz, {loss_pct:g} % of "
+                f"the samples dropped (seed {seed}); gyro deg/s, acc m/s^2\n")
+        for row in table[~drop]:
+            f.write(",".join(repr(float(v)) for v in row) + "\n")
+    strides, _, summary = run_gaitd(
+        ctx["binary"], ["--input", path, "--gyro-unit", "deg/s", "--accel-unit", "m/s2"],
+        ctx["passthrough"], os.path.join(ctx["workdir"], tag + "_strides.jsonl"), path)
+    return {"strides": strides, "early": [], "summary": summary.replace(ctx["workdir"] + os.sep, ""),
+            "dropped": int(drop.sum()), "samples": n,
+            "longest_gap_ms": (longest_run(drop) + 1) * 1000.0 / GAITMAP_RATE_HZ if drop.any()
+            else 1000.0 / GAITMAP_RATE_HZ, "converted": False, "note": None}
+
+
+def evaluate_gaps(args, ctx):
+    gref = gaitmap_reference(args)
+    cases = [(0.0, 0)] + [(r, s) for r in args.gap_rates for s in range(1, args.gap_seeds + 1)]
+    jobs = {(r, s, foot): (gap_run, ctx, gref, r, s, foot) for r, s in cases for foot in FEET}
+    runs = run_all(ctx, jobs)
+    has_fields = any("notes" in st or "samples_lost" in st
+                     for run in runs.values() for st in run["strides"])
+    rows = []
+    for r, s in cases:
+        byfoot = {foot: runs[(r, s, foot)] for foot in FEET}
+        g, det = score_gaitmap(args, gref, byfoot)
+        counts = g["counts"]
+        reasons = collections.Counter()
+        for row in det["invalid"]:
+            reasons.update(words(row["reason"]) or ["?"])
+        rows.append({
+            "loss_pct": r, "seed": s,
+            "dropped_pct": {FOOT_SHORT[f]: 100.0 * byfoot[f]["dropped"] / byfoot[f]["samples"]
+                            for f in FEET},
+            "longest_gap_ms": max(byfoot[f]["longest_gap_ms"] for f in FEET),
+            "matched": g["matched"], "reference": g["reference"],
+            "extra_walking": g["extra_walking"],
+            "mae_cm": g["mae_cm"], "mean_cm": g["mean_cm"],
+            "valid_mae_cm": g["valid_only"]["mae_cm"], "valid_n": g["valid_only"]["n"],
+            "invalid_matched": g["invalid_matched"],
+            "invalid_reasons": dict(sorted(reasons.items())),
+            "gap_noted": counts["notes"].get("gap", 0) if has_fields else None,
+            "gap_noted_matched": g["gap_noted_matched"] if has_fields else None,
+            "samples_lost": counts["samples_lost"],
+            "counters": counts["counters"],
+        })
+    base = rows[0]["mae_cm"]
+    for row in rows:
+        row["delta_mae_cm"] = (row["mae_cm"] - base
+                               if row["mae_cm"] is not None and base is not None else None)
+    return rows
+
+
+def report_gaps(rows, args):
+    out = ["## The gap experiment: gaitmap with samples dropped", "",
+           "Both feet, time column = sample index / 204.8 s, `gaitd-offline --input F "
+           "--gyro-unit deg/s --accel-unit m/s2` (time from the column), scored against motion "
+           "capture as the gaitmap evaluation. Bursts of 1–10 samples, independent per foot; "
+           "ΔMAE against the 0 % row; MAE over every matched stride, valid or not.", ""]
+    t = []
+    for r in rows:
+        t.append([f"{r['loss_pct']:g}", r["seed"] or "—",
+                  f"{r['dropped_pct']['left']:.2f} / {r['dropped_pct']['right']:.2f}",
+                  f"{r['longest_gap_ms']:.0f}", f"{r['matched']} / {r['reference']}",
+                  fmt(r["mae_cm"], ".2f"), fmt(r["mean_cm"], "+.2f"),
+                  fmt(r["delta_mae_cm"], "+.2f"),
+                  f"{fmt(r['valid_mae_cm'], '.2f')} ({r['valid_n']})",
+                  f"{r['invalid_matched']}"
+                  + (f" ({', '.join(f'{k} {v}' for k, v in r['invalid_reasons'].items())})"
+                     if r["invalid_reasons"] else ""),
+                  "—" if r["gap_noted"] is None else f"{r['gap_noted']} ({r['gap_noted_matched']})",
+                  fmt(r["samples_lost"], "d")])
+    out += [md_table(["loss %", "seed", "dropped % (L / R)", "longest time step ms", "matched",
+                      "MAE cm", "bias cm", "ΔMAE cm", "MAE valid only cm (n)",
+                      "invalid matched (reasons)", "strides noted gap (matched)",
+                      "samples_lost"], t), ""]
+    per = []
+    for rate in args.gap_rates:
+        d = [r["delta_mae_cm"] for r in rows if r["loss_pct"] == rate
+             and r["delta_mae_cm"] is not None]
+        worst = max(d, key=abs) if d else None
+        per.append([f"{rate:g}", fmt(float(np.mean(d)) if d else None, "+.2f"),
+                    fmt(worst, "+.2f"),
+                    ("≤ 0.3: " + verdict(abs(worst) <= 0.3 if worst is not None else None))
+                    if rate == 8 else ""])
+    out += [md_table(["loss %", "mean ΔMAE cm", "worst ΔMAE cm", "goal"], per), ""]
+    return "\n".join(out)
+
+def write_ipol_plot(d, summary, det):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    os.makedirs(d, exist_ok=True)
+    p, priv = summary["ipol"], det["private"]
+    fig, axes = plt.subplots(1, 3, figsize=(13, 4))
+    ax = axes[0]
+    ax.hist(priv["_legs"], bins=np.arange(0, 12.51, 0.25), color="tab:blue", zorder=1)
+    ax.axvspan(9.5, 10.2, color="tab:green", alpha=0.25, zorder=0,
+               label="goal: median 9.5–10.2 m")
+    ax.axvline(IPOL_SHORT_LEG_M, color="tab:red", ls="--", lw=1, label="8 m")
+    ax.set(xlabel="walked distance per 10 m leg and foot (m)", ylabel="legs",
+           title=f"legs: median {fmt(p['legs_median_m'], '.2f')} m")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    cap = 20.0  # larger differences are piled into the last bin
+    ax.hist(np.minimum(priv["_lr"], cap), bins=np.arange(0, cap + 0.51, 0.5), color="tab:orange")
+    ax.axvline(1.5, color="tab:green", ls="--", lw=1, label="goal median 1.5 %")
+    ax.axvline(4.0, color="tab:green", ls=":", lw=1, label="goal 95th 4 %")
+    ax.set(xlabel=f"|L − R| / mean per leg (%; the last bin: ≥ {cap:g})", ylabel="legs",
+           title=f"left vs right: median {fmt(p['lr_diff_median_pct'], '.2f')} %")
+    ax.legend(fontsize=8)
+    ax = axes[2]
+    cap = 30.0
+    ax.hist(np.minimum(priv["_turn_err"], cap), bins=np.arange(0, cap + 1.01, 1.0),
+            color="tab:purple")
+    ax.axvline(4.0, color="tab:green", ls="--", lw=1, label="goal median 4°")
+    ax.set(xlabel=f"U-turn heading error | |Σ| − 180° | (°; the last bin: ≥ {cap:g})",
+           ylabel="U-turns (per foot)",
+           title=f"U-turn: median {fmt(p['uturn_heading_median_err_deg'])}°")
+    ax.legend(fontsize=8)
+    fig.suptitle("ipol-gait: 13 subjects, 76 trials, both feet")
+    fig.tight_layout()
+    fig.savefig(os.path.join(d, "ipol_legs.png"), dpi=110)
+    plt.close(fig)
+
+
 # ----------------------------------------------------------------------------- main
+
+def repo_commit():
+    try:
+        r = subprocess.run(["git", "-C", REPO, "rev-parse", "--short", "HEAD"],
+                           capture_output=True, text=True, timeout=10)
+        return r.stdout.strip() if r.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def write_json(path, data):
+    with open(path, "w") as f:
+        json.dump(data, f, indent=2)
+        f.write("\n")
+
 
 def main(argv):
     args = parse_args(argv)
+    dirs = {"gaitmap": args.gaitmap_dir, "xio": args.xio_dir, "ipol": args.ipol_dir}
+    wanted = ["gaitmap"] if args.gaps else args.only
     if args.skip_missing:
-        missing = [d for d in (args.gaitmap_dir, args.xio_dir) if not os.path.isdir(d)]
+        missing = [dirs[c] for c in wanted if not os.path.isdir(dirs[c])]
         if missing:
             print(f"{PROG}: skipped: no data folder {', '.join(missing)}", file=sys.stderr)
             return 77
     if args.keep:
         os.makedirs(args.keep, exist_ok=True)
-    workdir = args.keep or tempfile.mkdtemp(prefix="gaitd_accuracy_")
+    workdir = os.path.abspath(args.keep or tempfile.mkdtemp(prefix="gaitd_accuracy_"))
+    started = time.monotonic()
     try:
-        src, binary = snapshot_binary(args.binary, workdir, args.wait)
-        gaitmap, gdet = evaluate_gaitmap(args, binary, workdir)
-        summary = {"gaitmap": gaitmap}
-        xdets = {}
-        for key, name in XIO_WALKS:
-            summary[key], xdets[key] = evaluate_xio(args, binary, workdir, key, name)
+        src, binary, help_text = snapshot_binary(args.binary, workdir, args.wait)
+        reader = native_reader(help_text, args.convert)
+        ctx = {"binary": binary, "workdir": workdir, "passthrough": args.passthrough,
+               "reader": reader, "jobs": args.jobs}
         built = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(os.path.getmtime(binary)))
-        print(f"# gaitd accuracy on recorded walks\n\n- gaitd-offline: `{src}` (built {built})\n"
-              f"- estimator arguments for every run: `{' '.join(args.passthrough) or '(none)'}`\n")
-        print(report_gaitmap(gaitmap, gdet, args))
-        for key, _ in XIO_WALKS:
-            print(report_xio(key, summary[key], xdets[key]))
-        print(report_summary(summary))
+        commit = repo_commit()
+        head = (f"- gaitd-offline: `{src}` (built {built}; repository at "
+                f"{commit or 'unknown commit'})\n"
+                f"- estimator arguments for every run: `{' '.join(args.passthrough) or '(none)'}`"
+                "\n- input: " + ("the original files, read by gaitd-offline (`--format`)"
+                                 if reader else "converted to gaitd's CSV by the script"
+                                 + (" (--convert)" if args.convert
+                                    else " (this gaitd-offline has no --format)")) + "\n")
+        if args.gaps:
+            rows = evaluate_gaps(args, ctx)
+            print(f"# gaitd: the gap experiment\n\n{head}")
+            print(report_gaps(rows, args))
+            if args.json:
+                write_json(args.json, {"gaps": rows, "gaitd_offline": src,
+                                       "passthrough": args.passthrough, "commit": commit})
+            print(f"{PROG}: {len(rows) * len(FEET)} runs in "
+                  f"{time.monotonic() - started:.1f} s", file=sys.stderr)
+            return 0
+
+        jobs, gref, trials = {}, None, None
+        if "gaitmap" in args.only:
+            gref = gaitmap_reference(args)
+            jobs.update(gaitmap_jobs(ctx, gref))
+        if "xio" in args.only:
+            jobs.update(xio_jobs(ctx, args))
+        if "ipol" in args.only:
+            trials = ipol_trials(args.ipol_dir)
+            jobs.update(ipol_jobs(ctx, trials))
+        runs = run_all(ctx, jobs)
+        refused = [r["note"] for r in runs.values() if r.get("note")]
+        if refused:
+            head += (f"- **the reader refused {len(refused)} of {len(runs)} originals; they were "
+                     f"converted instead** (the first: {refused[0]})\n")
+            print(f"{PROG}: warning: the reader refused {len(refused)} of {len(runs)} originals "
+                  f"(converted instead); the first: {refused[0]}", file=sys.stderr)
+
+        summary, sections = {}, []
+        gdet, xdets, idet = None, {}, None
+        if gref is not None:
+            summary["gaitmap"], gdet = score_gaitmap(
+                args, gref, {f: runs[("gaitmap", f)] for f in FEET})
+            sections.append(report_gaitmap(summary["gaitmap"], gdet, args))
+        if "xio" in args.only:
+            for key, name in XIO_WALKS:
+                summary[key], xdets[key] = score_xio(args, ctx, key, name, runs[key])
+                sections.append(report_xio(key, summary[key], xdets[key]))
+        if trials is not None:
+            summary["ipol"], idet = evaluate_ipol(args, trials, runs)
+            sections.append(report_ipol(summary["ipol"], idet, args))
+        print(f"# gaitd accuracy on recorded walks\n\n{head}")
+        print(report_goals(summary))
+        print(report_counts(summary))
+        for text in sections:
+            print(text)
+        if all(k in summary for k in ("gaitmap", "xio_short", "xio_long")):
+            print(report_summary(summary))
         summary["gaitd_offline"] = src
+        summary["commit"] = commit
         summary["passthrough"] = args.passthrough
+        summary["input"] = "original" if reader else "converted"
         summary["anchors"] = ANCHORS
+        print(f"{PROG}: {len(jobs)} gaitd-offline runs, {time.monotonic() - started:.1f} s",
+              file=sys.stderr)
         if args.json:
-            with open(args.json, "w") as f:
-                json.dump(summary, f, indent=2)
-                f.write("\n")
+            write_json(args.json, summary)
         if args.plots:
             write_plots(args.plots, gdet, xdets, summary)
+            if idet is not None:
+                write_ipol_plot(args.plots, summary, idet)
+        if args.write_limits:
+            write_limits(args.write_limits, summary, args.only)
+            print(f"{PROG}: wrote {args.write_limits}", file=sys.stderr)
         if args.check:
-            violations = check_limits(args.check, summary)
+            violations = check_limits(args.check, summary, args.only)
             if violations:
                 print(f"{PROG}: {len(violations)} limit(s) of {args.check} violated:",
                       file=sys.stderr)
                 for v in violations:
                     print(f"  {v}", file=sys.stderr)
                 return 1
-            print(f"{PROG}: all limits of {args.check} met", file=sys.stderr)
+            print(f"{PROG}: all limits of {args.check} met"
+                  + ("" if set(args.only) == set(CORPORA)
+                     else f" (checked: {', '.join(args.only)})"), file=sys.stderr)
         return 0
     except Failure as e:
         print(f"{PROG}: error: {e}", file=sys.stderr)
