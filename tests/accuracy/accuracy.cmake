@@ -1,7 +1,9 @@
 # Accuracy on the real recordings of ../shared/data (gaitmap with motion capture, the x-io
-# loops): scripts/accuracy.py runs gaitd-offline on each with the default settings and fails
-# when a figure is worse than tests/accuracy/limits.json (docs/accuracy.md). Skipped (77) when
-# the data folder is not there. Debian's python3 first: the script needs its numpy.
+# loops, the 152 ipol-gait foot recordings with annotated steps): scripts/accuracy.py runs
+# gaitd-offline on each with the default settings (in parallel, a few seconds) and fails when
+# a figure is worse than tests/accuracy/limits.json (docs/accuracy.md; `accuracy.py
+# --write-limits FILE` writes new limits from a run). Skipped (77) when a data folder is not
+# there. Debian's python3 first: the script needs its numpy.
 find_program(GAITD_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 find_program(GAITD_PYTHON3 NAMES python3)
 if(GAITD_PYTHON3)
