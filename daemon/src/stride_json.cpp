@@ -7,7 +7,7 @@ namespace gaitd::offline {
 
 std::string stride_json(const est::StrideResult& s) {
   std::string out;
-  out.reserve(512);
+  out.reserve(896);
   proto::JsonWriter w(out);
   w.begin_object().key("index").integer(s.index);
   proto::client::write_stride_fields(w, s);  // the same fields as the daemon's STRIDE object
@@ -17,7 +17,7 @@ std::string stride_json(const est::StrideResult& s) {
 
 std::string early_json(const est::EarlyStride& e) {
   std::string out;
-  out.reserve(384);
+  out.reserve(640);
   proto::JsonWriter w(out);
   w.begin_object().key("index").integer(e.index);
   proto::client::write_early_fields(w, e);

@@ -10,7 +10,8 @@
 namespace gaitd::offline {
 
 // The JSON object of a stride, on one line, without the newline. Angles in degrees, lengths
-// in metres, times in seconds; "reason" is present only for an invalid stride.
+// in metres, times in seconds; "reason" is present only for an invalid stride, "notes" only
+// when there is one, and each gait event (and each time formed from one) only when found.
 std::string stride_json(const est::StrideResult& s);
 
 // The early estimate of a stride likewise (gaitd-offline --early): "index", then the fields

@@ -616,6 +616,37 @@ void write_stride_times_and_path(JsonWriter& w, const S& s) {
   w.key("heading_change_deg").number(s.heading_change_rad * kRadToDeg, kAngleDecimals);
 }
 
+// A time or duration, left out when not known (NaN: a gait event not found), never null.
+void write_optional_time(JsonWriter& w, const char* key, double x) {
+  if (std::isfinite(x * pow10_exact(kTimeDecimals)))
+    w.key(key).number(x, kTimeDecimals);
+}
+
+// samples_lost and the gait events (1.5), which a StrideResult and an EarlyStride share, in
+// the order both objects have them: before "valid".
+template <class S>
+void write_gaps_and_events(JsonWriter& w, const S& s) {
+  w.key("samples_lost").integer(std::uint64_t{s.samples_lost});
+  write_optional_time(w, "t_pre_ic_s", s.t_pre_ic_s);
+  write_optional_time(w, "t_fc_s", s.t_fc_s);
+  write_optional_time(w, "t_ic_s", s.t_ic_s);
+  write_optional_time(w, "stride_time_s", s.stride_time_s);
+  write_optional_time(w, "stance_time_s", s.stance_time_s);
+  write_optional_time(w, "swing_time_s", s.swing_time_s);
+}
+
+// "valid", then "reason" (only when invalid) and "notes" (1.5, only when there is one).
+template <class S>
+void write_validity(JsonWriter& w, const S& s) {
+  w.key("valid").boolean(s.valid());
+  if (!s.valid())
+    w.key("reason").string(est::stride_reason_string(s.reasons));
+  if (s.notes != est::kNoteNone) {
+    if (const std::string notes = est::stride_note_string(s.notes); !notes.empty())
+      w.key("notes").string(notes);
+  }
+}
+
 }  // namespace
 
 void write_stride_fields(JsonWriter& w, const est::StrideResult& s) {
@@ -631,9 +662,8 @@ void write_stride_fields(JsonWriter& w, const est::StrideResult& s) {
   write_vec(w, s.position_end_r, kLengthDecimals);
   w.key("slerp_correction_deg").number(s.slerp_correction_rad * kRadToDeg, kAngleDecimals);
   w.key("n_samples").integer(std::uint64_t{s.n_samples});
-  w.key("valid").boolean(s.valid());
-  if (!s.valid())
-    w.key("reason").string(est::stride_reason_string(s.reasons));
+  write_gaps_and_events(w, s);
+  write_validity(w, s);
 }
 
 std::string calibration_warning(const DeviceInfo& info) {
@@ -687,7 +717,7 @@ void write_stride_head(JsonWriter& w, const char* cls, const std::string& device
 template <class Record, class WriteFields>
 std::string stride_head_line(const char* cls, const Record& record, WriteFields write_fields) {
   std::string out;
-  out.reserve(640);
+  out.reserve(896);  // a STRIDE line with every field is about 800 bytes
   JsonWriter w(out);
   w.begin_object();
   write_stride_head(w, cls, record.device, record.index, record.session, record.time_unix_s);
@@ -713,9 +743,8 @@ void write_early_fields(JsonWriter& w, const est::EarlyStride& e) {
   write_stride_times_and_path(w, e);
   w.key("speed_mps").number(e.speed_mps, kLengthDecimals);
   w.key("slerp_correction_deg").number(e.slerp_correction_rad * kRadToDeg, kAngleDecimals);
-  w.key("valid").boolean(e.valid());
-  if (!e.valid())
-    w.key("reason").string(est::stride_reason_string(e.reasons));
+  write_gaps_and_events(w, e);
+  write_validity(w, e);
 }
 
 std::string early_line(const EarlyRecord& record) {

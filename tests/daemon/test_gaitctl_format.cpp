@@ -229,7 +229,7 @@ TEST(GaitctlFormat, StridesAndPoll) {
 }
 
 TEST(GaitctlFormat, VersionWatchDuration) {
-  EXPECT_EQ(version_text(client::version("0.4.0")), "gaitd 0.4.0, protocol 1.4\n");
+  EXPECT_EQ(version_text(client::version("0.4.0")), "gaitd 0.4.0, protocol 1.5\n");
   client::WatchState w;
   w.enable = true;
   EXPECT_EQ(watch_text(client::watch(w)),
@@ -254,7 +254,7 @@ TEST(GaitctlWatchPrinter, CountsDataObjectsOnly) {
   w.enable = true;
   w.early = false;
   Step s = p.feed(text(client::version("0.4.0")));
-  EXPECT_EQ(s.out, "# gaitd 0.4.0, protocol 1.4\n");
+  EXPECT_EQ(s.out, "# gaitd 0.4.0, protocol 1.5\n");
   EXPECT_FALSE(s.exit_code);
   s = p.feed(text(client::devices({a_device()})));
   EXPECT_EQ(s.out.rfind("DEVICE left_foot: streaming", 0), 0u);
@@ -311,7 +311,7 @@ TEST(GaitctlWatchPrinter, JsonShutdownErrorAndVersionMismatch) {
   v2["proto_minor"] = 0;
   const Step old = t.feed(text(v2));
   EXPECT_EQ(old.exit_code, 1);
-  EXPECT_EQ(old.err, "gaitctl: gaitd speaks protocol 2.0, this gaitctl speaks 1.4\n");
+  EXPECT_EQ(old.err, "gaitctl: gaitd speaks protocol 2.0, this gaitctl speaks 1.5\n");
 }
 
 TEST(GaitctlReplyPrinter, WaitsForItsReply) {

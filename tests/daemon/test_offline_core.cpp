@@ -14,6 +14,7 @@
 
 #include "csv_output.hpp"
 #include "gaitd/proto/candump_log.hpp"
+#include "gaitd/proto/client_protocol.hpp"
 #include "gaitd/proto/errors.hpp"
 #include "gaitd/proto/native_can.hpp"
 #include "number_format.hpp"
@@ -95,6 +96,48 @@ TEST(StrideJson, ReasonOnlyWhenInvalid) {
   EXPECT_EQ(j["valid"], false);
   EXPECT_EQ(j["reason"], "too_short,counter_gap");
   EXPECT_EQ(stride_json(s).find('\n'), std::string::npos);
+}
+
+// The gait events, samples_lost and notes through the shared writer: the fields after
+// "index" are those of the daemon's STRIDE object after its "time", unknown events left out.
+TEST(StrideJson, GaitEventsAndNotesAsInTheStrideObject) {
+  est::StrideResult s = a_stride();
+  s.t_pre_ic_s = 0.98;
+  s.t_fc_s = 1.6123456789;
+  s.t_ic_s = 2.3;
+  s.stride_time_s = 1.32;
+  s.stance_time_s = 0.6323456789;
+  s.swing_time_s = std::nan("");  // as if t_ic_s were known and the difference not
+  s.notes = est::kNoteGap;
+  s.samples_lost = 2;
+  const nlohmann::ordered_json j = nlohmann::ordered_json::parse(stride_json(s));
+  EXPECT_EQ(j["t_pre_ic_s"], 0.98);
+  EXPECT_EQ(j["t_fc_s"], 1.612346);
+  EXPECT_EQ(j["t_ic_s"], 2.3);
+  EXPECT_EQ(j["stride_time_s"], 1.32);
+  EXPECT_EQ(j["stance_time_s"], 0.632346);
+  EXPECT_FALSE(j.contains("swing_time_s"));
+  EXPECT_EQ(j["samples_lost"], 2);
+  EXPECT_EQ(j["notes"], "gap");
+  EXPECT_EQ(j["valid"], true);
+  for (const auto& [key, value] : j.items())
+    EXPECT_FALSE(value.is_null()) << key;
+
+  proto::client::StrideRecord r;
+  r.device = "left_foot";
+  r.result = s;
+  nlohmann::ordered_json live = nlohmann::ordered_json::parse(proto::client::stride_line(r));
+  for (const char* k : {"class", "device", "session", "time"})
+    live.erase(k);
+  nlohmann::ordered_json offline = j;
+  offline.erase("index");
+  live.erase("index");
+  EXPECT_EQ(offline, live);
+
+  const nlohmann::json e = nlohmann::json::parse(early_json(est::EarlyStride{}));
+  EXPECT_EQ(e["samples_lost"], 0);
+  EXPECT_FALSE(e.contains("t_fc_s"));  // NaN: not found
+  EXPECT_FALSE(e.contains("notes"));
 }
 
 TEST(CountersSummary, ListsOnlyNonZeroConditions) {

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -78,8 +79,30 @@ est::StrideResult a_stride() {
   s.position_end_r = {5.5, 0.1, -0.0};
   s.slerp_correction_rad = 0.5 * est::kDegToRad;
   s.n_samples = 142;
+  // The gait events (1.5): IC 20 ms before the foot-flat's onset, FC 40 ms after heel-off.
+  s.t_pre_ic_s = 9.98;
+  s.t_fc_s = 10.6523456789;
+  s.t_ic_s = 11.3;
+  s.stride_time_s = 1.32;
+  s.stance_time_s = 0.6723456789;
+  s.swing_time_s = 0.6476543211;
   return s;
 }
+
+// The keys of an object, in order.
+std::vector<std::string> keys_of(const Json& j) {
+  std::vector<std::string> keys;
+  for (const auto& item : j.items())
+    keys.push_back(item.key());
+  return keys;
+}
+
+bool has_key(const std::vector<std::string>& keys, const std::string& k) {
+  return std::find(keys.begin(), keys.end(), k) != keys.end();
+}
+
+constexpr const char* kEventKeys[] = {"t_pre_ic_s",    "t_fc_s",        "t_ic_s",
+                                      "stride_time_s", "stance_time_s", "swing_time_s"};
 
 DeviceInfo a_device() {
   DeviceInfo d;
@@ -381,7 +404,7 @@ TEST(ClientWatch, ApplyWatch) {
 
 TEST(ClientEncode, VersionWatchErrorDroppedShutdown) {
   EXPECT_EQ(line(version("0.4.0")),
-            R"({"class":"VERSION","release":"0.4.0","proto_major":1,"proto_minor":4})"
+            R"({"class":"VERSION","release":"0.4.0","proto_major":1,"proto_minor":5})"
             "\n");
   WatchState w;
   EXPECT_EQ(
@@ -407,9 +430,7 @@ TEST(ClientEncode, StrideFieldsUnitsAndOrder) {
   r.time_unix_s = 1797180614.1234;
   r.result = a_stride();
   const Json j = stride(r);
-  std::vector<std::string> keys;
-  for (const auto& item : j.items())
-    keys.push_back(item.key());
+  const std::vector<std::string> keys = keys_of(j);
   const std::vector<std::string> expected = {"class",
                                              "device",
                                              "index",
@@ -431,6 +452,13 @@ TEST(ClientEncode, StrideFieldsUnitsAndOrder) {
                                              "position_end_m",
                                              "slerp_correction_deg",
                                              "n_samples",
+                                             "samples_lost",
+                                             "t_pre_ic_s",
+                                             "t_fc_s",
+                                             "t_ic_s",
+                                             "stride_time_s",
+                                             "stance_time_s",
+                                             "swing_time_s",
                                              "valid"};
   EXPECT_EQ(keys, expected);
 
@@ -457,14 +485,123 @@ TEST(ClientEncode, StrideFieldsUnitsAndOrder) {
   EXPECT_NEAR(p["euler_end_deg"][1].get<double>(), 20.0, 1e-4);
   EXPECT_NEAR(p["euler_end_deg"][2].get<double>(), 90.0, 1e-4);
   EXPECT_EQ(p["n_samples"], 142);
+  EXPECT_EQ(p["samples_lost"], 0);  // always there (1.5), an integer
+  EXPECT_TRUE(p["samples_lost"].is_number_unsigned());
+  // The gait events in seconds, rounded to 1 us like every time.
+  EXPECT_EQ(p["t_pre_ic_s"], 9.98);
+  EXPECT_EQ(p["t_fc_s"], 10.652346);
+  EXPECT_EQ(p["t_ic_s"], 11.3);
+  EXPECT_EQ(p["stride_time_s"], 1.32);
+  EXPECT_EQ(p["stance_time_s"], 0.672346);
+  EXPECT_EQ(p["swing_time_s"], 0.647654);
   EXPECT_EQ(p["valid"], true);
   EXPECT_FALSE(p.contains("reason"));  // left out, not null
+  EXPECT_FALSE(p.contains("notes"));   // none
   EXPECT_FALSE(has_null(p));
 
   r.result.reasons = est::kTooShort | est::kSampleCounterGap;
   const nlohmann::json bad = reparse(stride(r));
   EXPECT_EQ(bad["valid"], false);
   EXPECT_EQ(bad["reason"], "too_short,counter_gap");
+}
+
+// A gait event not found (NaN), or a time formed from one, is left out: never null, never a
+// number a client could take for a time. The others stay.
+TEST(ClientEncode, StrideGaitEventsNotFoundAreLeftOut) {
+  StrideRecord r;
+  r.device = "left_foot";
+  r.index = 3;
+  r.result = a_stride();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  r.result.t_fc_s = nan;  // no foot-off found: no stance or swing time either
+  r.result.stance_time_s = nan;
+  r.result.swing_time_s = nan;
+  nlohmann::json p = reparse(stride(r));
+  EXPECT_FALSE(has_null(p)) << p.dump();
+  EXPECT_FALSE(p.contains("t_fc_s"));
+  EXPECT_FALSE(p.contains("stance_time_s"));
+  EXPECT_FALSE(p.contains("swing_time_s"));
+  EXPECT_EQ(p["t_pre_ic_s"], 9.98);
+  EXPECT_EQ(p["t_ic_s"], 11.3);
+  EXPECT_EQ(p["stride_time_s"], 1.32);
+  EXPECT_EQ(keys_of(stride(r)), (std::vector<std::string>{"class",
+                                                          "device",
+                                                          "index",
+                                                          "session",
+                                                          "time",
+                                                          "t_start_s",
+                                                          "t_heel_off_s",
+                                                          "t_end_s",
+                                                          "duration_s",
+                                                          "stance_s",
+                                                          "swing_s",
+                                                          "length_m",
+                                                          "displacement_m",
+                                                          "heading_change_deg",
+                                                          "max_clearance_m",
+                                                          "speed_mps",
+                                                          "q_end",
+                                                          "euler_end_deg",
+                                                          "position_end_m",
+                                                          "slerp_correction_deg",
+                                                          "n_samples",
+                                                          "samples_lost",
+                                                          "t_pre_ic_s",
+                                                          "t_ic_s",
+                                                          "stride_time_s",
+                                                          "valid"}));
+
+  // Infinity (and a value beyond the resolution's range) is not a time either.
+  r.result.t_ic_s = INFINITY;
+  r.result.stride_time_s = -INFINITY;
+  r.result.t_pre_ic_s = 1e305;
+  p = reparse(stride(r));
+  EXPECT_FALSE(has_null(p)) << p.dump();
+  for (const char* k : kEventKeys)
+    EXPECT_FALSE(p.contains(k)) << k;
+
+  // A StrideResult as the estimator makes it before it knows the events: none of them.
+  r.result = est::StrideResult{};
+  const std::vector<std::string> keys = keys_of(stride(r));
+  for (const char* k : kEventKeys)
+    EXPECT_FALSE(has_key(keys, k)) << k;
+  EXPECT_TRUE(has_key(keys, "samples_lost"));
+  EXPECT_FALSE(has_null(reparse(stride(r))));
+}
+
+// "notes" (1.5): words like "reason"'s, after it, only when there is a note; samples_lost
+// counts the samples bridged. A note does not make the stride invalid.
+TEST(ClientEncode, StrideNotesAndSamplesLost) {
+  StrideRecord r;
+  r.device = "left_foot";
+  r.result = a_stride();
+  r.result.notes = est::kNoteGap;
+  r.result.samples_lost = 3;
+  nlohmann::json p = reparse(stride(r));
+  EXPECT_EQ(p["valid"], true);
+  EXPECT_FALSE(p.contains("reason"));
+  EXPECT_EQ(p["notes"], "gap");
+  EXPECT_EQ(p["samples_lost"], 3);
+  std::vector<std::string> keys = keys_of(stride(r));
+  ASSERT_GE(keys.size(), 2u);
+  EXPECT_EQ(keys[keys.size() - 2], "valid");
+  EXPECT_EQ(keys.back(), "notes");
+
+  r.result.reasons = est::kSampleCounterGap;
+  keys = keys_of(stride(r));
+  ASSERT_GE(keys.size(), 3u);
+  EXPECT_EQ(keys[keys.size() - 3], "valid");
+  EXPECT_EQ(keys[keys.size() - 2], "reason");
+  EXPECT_EQ(keys.back(), "notes");
+  p = reparse(stride(r));
+  EXPECT_EQ(p["reason"], "counter_gap");
+  EXPECT_EQ(p["notes"], "gap");
+
+  // A note bit this version has no word for: no "notes" rather than an empty one.
+  r.result.notes = 1u << 7;
+  EXPECT_FALSE(reparse(stride(r)).contains("notes"));
+  r.result.samples_lost = 4294967295u;
+  EXPECT_EQ(reparse(stride(r))["samples_lost"], 4294967295u);
 }
 
 TEST(ClientEncode, Early) {
@@ -486,10 +623,14 @@ TEST(ClientEncode, Early) {
   r.early.heading_change_rad = 10.0 * est::kDegToRad;
   r.early.speed_mps = 0.81481;
   r.early.slerp_correction_rad = 0.5 * est::kDegToRad;
+  r.early.t_pre_ic_s = 9.48;
+  r.early.t_fc_s = 10.0412345678;
+  r.early.t_ic_s = 10.83;
+  r.early.stride_time_s = 1.35;
+  r.early.stance_time_s = 0.5612345678;
+  r.early.swing_time_s = 0.7887654322;
   const Json j = early(r);
-  std::vector<std::string> keys;
-  for (const auto& item : j.items())
-    keys.push_back(item.key());
+  const std::vector<std::string> keys = keys_of(j);
   const std::vector<std::string> expected = {"class",
                                              "device",
                                              "index",
@@ -507,6 +648,13 @@ TEST(ClientEncode, Early) {
                                              "heading_change_deg",
                                              "speed_mps",
                                              "slerp_correction_deg",
+                                             "samples_lost",
+                                             "t_pre_ic_s",
+                                             "t_fc_s",
+                                             "t_ic_s",
+                                             "stride_time_s",
+                                             "stance_time_s",
+                                             "swing_time_s",
                                              "valid"};
   EXPECT_EQ(keys, expected);
   const nlohmann::json p = reparse(j);
@@ -522,9 +670,41 @@ TEST(ClientEncode, Early) {
   EXPECT_EQ(p["valid"], true);
   EXPECT_FALSE(p.contains("reason"));
   EXPECT_FALSE(p.contains("max_clearance_m"));  // an early estimate has none
+  EXPECT_EQ(p["samples_lost"], 0);
+  EXPECT_EQ(p["t_pre_ic_s"], 9.48);
+  EXPECT_EQ(p["t_fc_s"], 10.041235);  // 1 us
+  EXPECT_EQ(p["t_ic_s"], 10.83);
+  EXPECT_EQ(p["stride_time_s"], 1.35);
+  EXPECT_EQ(p["stance_time_s"], 0.561235);
+  EXPECT_EQ(p["swing_time_s"], 0.788765);
+  EXPECT_FALSE(p.contains("notes"));
+  EXPECT_FALSE(has_null(p));
   r.early.reasons = est::kTooShort;
   EXPECT_EQ(reparse(early(r))["valid"], false);
   EXPECT_EQ(reparse(early(r))["reason"], "too_short");
+
+  // So far no IC found after the swing (the foot has just landed): t_ic_s, stride_time_s and
+  // swing_time_s left out; a gap bridged so far is noted.
+  r.early.reasons = est::kStrideValid;
+  r.early.t_ic_s = std::numeric_limits<double>::quiet_NaN();
+  r.early.stride_time_s = std::numeric_limits<double>::quiet_NaN();
+  r.early.swing_time_s = std::numeric_limits<double>::quiet_NaN();
+  r.early.notes = est::kNoteGap;
+  r.early.samples_lost = 2;
+  const nlohmann::json q = reparse(early(r));
+  EXPECT_FALSE(has_null(q)) << q.dump();
+  EXPECT_FALSE(q.contains("t_ic_s"));
+  EXPECT_FALSE(q.contains("stride_time_s"));
+  EXPECT_FALSE(q.contains("swing_time_s"));
+  EXPECT_EQ(q["t_fc_s"], 10.041235);
+  EXPECT_EQ(q["notes"], "gap");
+  EXPECT_EQ(q["samples_lost"], 2);
+  EXPECT_EQ(keys_of(early(r)).back(), "notes");
+  // Nothing known yet at all.
+  r.early = est::EarlyStride{};
+  const std::vector<std::string> none = keys_of(early(r));
+  for (const char* k : kEventKeys)
+    EXPECT_FALSE(has_key(none, k)) << k;
 }
 
 TEST(ClientEncode, Att) {

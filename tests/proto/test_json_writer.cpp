@@ -230,6 +230,32 @@ void times_and_path(OJson& j, const S& s) {
   j["heading_change_deg"] = number(s.heading_change_rad * kDeg, 4);
 }
 
+// samples_lost and the gait events (1.5): an event not known (not finite) is left out.
+template <class S>
+void gaps_and_events(OJson& j, const S& s) {
+  j["samples_lost"] = s.samples_lost;
+  const auto put = [&j](const char* key, double x) {
+    if (const OJson n = number(x, 6); !n.is_null())
+      j[key] = n;
+  };
+  put("t_pre_ic_s", s.t_pre_ic_s);
+  put("t_fc_s", s.t_fc_s);
+  put("t_ic_s", s.t_ic_s);
+  put("stride_time_s", s.stride_time_s);
+  put("stance_time_s", s.stance_time_s);
+  put("swing_time_s", s.swing_time_s);
+}
+
+// valid, reason (when invalid), notes (when there is one).
+template <class S>
+void validity(OJson& j, const S& s) {
+  j["valid"] = s.valid();
+  if (!s.valid())
+    j["reason"] = est::stride_reason_string(s.reasons);
+  if (const std::string notes = est::stride_note_string(s.notes); !notes.empty())
+    j["notes"] = notes;
+}
+
 OJson expected_stride(const client::StrideRecord& r) {
   const est::StrideResult& s = r.result;
   OJson j = head("STRIDE", r.device, r.index, r.session, r.time_unix_s);
@@ -241,9 +267,8 @@ OJson expected_stride(const client::StrideRecord& r) {
   j["position_end_m"] = vec(s.position_end_r, 6);
   j["slerp_correction_deg"] = number(s.slerp_correction_rad * kDeg, 4);
   j["n_samples"] = s.n_samples;
-  j["valid"] = s.valid();
-  if (!s.valid())
-    j["reason"] = est::stride_reason_string(s.reasons);
+  gaps_and_events(j, s);
+  validity(j, s);
   return j;
 }
 
@@ -254,9 +279,8 @@ OJson expected_early(const client::EarlyRecord& r) {
   times_and_path(j, e);
   j["speed_mps"] = number(e.speed_mps, 6);
   j["slerp_correction_deg"] = number(e.slerp_correction_rad * kDeg, 4);
-  j["valid"] = e.valid();
-  if (!e.valid())
-    j["reason"] = est::stride_reason_string(e.reasons);
+  gaps_and_events(j, e);
+  validity(j, e);
   return j;
 }
 
@@ -287,8 +311,8 @@ void expect_line_is(const std::string& line, const OJson& want, int i) {
   EXPECT_EQ(got, want) << i << ": " << line;
 }
 
-// The lines written directly, for random strides (valid and not, with non-finite fields),
-// early estimates and attitudes.
+// The lines written directly, for random strides (valid and not, with non-finite fields, notes,
+// gait events found or not), early estimates and attitudes.
 TEST(JsonWriter, StrideEarlyAndAttLinesHoldTheRoundedFields) {
   std::mt19937_64 rng(7);
   std::uniform_real_distribution<double> u(-3.0, 3.0);
@@ -317,6 +341,15 @@ TEST(JsonWriter, StrideEarlyAndAttLinesHoldTheRoundedFields) {
     s.slerp_correction_rad = 0.01 * std::abs(u(rng));
     s.n_samples = static_cast<std::uint32_t>(rng());
     s.reasons = i % 3 == 0 ? reasons(rng) : 0;
+    s.notes = i % 4 == 0 ? est::kNoteGap : (i % 19 == 0 ? 1u << 9 : est::kNoteNone);
+    s.samples_lost = s.notes != 0 ? static_cast<std::uint32_t>(rng()) : 0;
+    // The gait events: found (finite), or some of them not (NaN).
+    s.t_pre_ic_s = i % 7 == 0 ? nan : s.t_start_s - 0.02 * std::abs(u(rng));
+    s.t_fc_s = i % 5 == 1 ? nan : s.t_heel_off_s + 0.02 * std::abs(u(rng));
+    s.t_ic_s = i % 9 == 2 ? nan : s.t_end_s - 0.02 * std::abs(u(rng));
+    s.stride_time_s = s.t_ic_s - s.t_pre_ic_s;
+    s.stance_time_s = s.t_fc_s - s.t_pre_ic_s;
+    s.swing_time_s = s.t_ic_s - s.t_fc_s;
     expect_line_is(client::stride_line(r), expected_stride(r), i);
 
     client::EarlyRecord e;
@@ -337,6 +370,14 @@ TEST(JsonWriter, StrideEarlyAndAttLinesHoldTheRoundedFields) {
     e.early.speed_mps = s.speed_mps;
     e.early.slerp_correction_rad = s.slerp_correction_rad;
     e.early.reasons = s.reasons;
+    e.early.notes = s.notes;
+    e.early.samples_lost = s.samples_lost;
+    e.early.t_pre_ic_s = s.t_pre_ic_s;
+    e.early.t_fc_s = s.t_fc_s;
+    e.early.t_ic_s = s.t_ic_s;
+    e.early.stride_time_s = s.stride_time_s;
+    e.early.stance_time_s = s.stance_time_s;
+    e.early.swing_time_s = s.swing_time_s;
     expect_line_is(client::early_line(e), expected_early(e), i);
 
     client::AttRecord a;

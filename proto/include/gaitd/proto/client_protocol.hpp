@@ -27,8 +27,10 @@ using Json = nlohmann::ordered_json;
 // minor: compatible additions (new objects, new fields, new optional keys); major: breaking.
 inline constexpr int kProtoMajor = 1;
 // 1.1: DROPPED "att"; idle clients closed. 1.2: DEVICE and STATUS "cal_source", "cal_warning"
-// (and DEVICE "cal_points", the calibration file's ranges; STATUS "calibration").
-inline constexpr int kProtoMinor = 4;
+// (and DEVICE "cal_points", the calibration file's ranges; STATUS "calibration"). 1.3: EARLY,
+// WATCH "early". 1.4: STATUS "implausible". 1.5: STRIDE and EARLY "samples_lost", "notes" and
+// the gait events (t_pre_ic_s, t_fc_s, t_ic_s, stride_time_s, stance_time_s, swing_time_s).
+inline constexpr int kProtoMinor = 5;
 inline constexpr std::size_t kMaxRequestBytes = 4096;  // one request line, without "\n"
 inline constexpr std::uint64_t kDefaultStridesLimit = 100;
 inline constexpr std::uint64_t kMaxStridesLimit = 1000;
@@ -175,12 +177,13 @@ std::string calibration_warning(const DeviceInfo& info);
 
 // ---- Encoders (every object has "class" first) -------------------------------------------
 
-// The StrideResult fields, t_start_s .. valid[, reason], written to w (inside an object): the
-// field names, rounding (1 us, 1 um, 1e-4 deg, 1e-9 for quaternion components) and order
-// shared by the STRIDE object and gaitd-offline --strides.
+// The StrideResult fields, t_start_s .. valid[, reason][, notes], written to w (inside an
+// object): the field names, rounding (1 us, 1 um, 1e-4 deg, 1e-9 for quaternion components)
+// and order shared by the STRIDE object and gaitd-offline --strides. A gait event (or a time
+// formed from one) that is NaN is left out, never null; "notes" only when there is one.
 void write_stride_fields(JsonWriter& w, const est::StrideResult& s);
-// The EarlyStride fields, t_s .. valid[, reason], likewise: shared by the EARLY object and
-// gaitd-offline --early.
+// The EarlyStride fields, t_s .. valid[, reason][, notes], likewise: shared by the EARLY
+// object and gaitd-offline --early.
 void write_early_fields(JsonWriter& w, const est::EarlyStride& e);
 
 // The objects sent per stride and per sample, as their lines (with the "\n"), written
