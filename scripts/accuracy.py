@@ -17,7 +17,7 @@ every corpus against the goals of issue 26.
 Input. `gaitd-offline --help` is read once at the start. When it lists `--format` (the reader
 of Xsens MT Manager text, x-io CSV and gaitmap CSV), every original file is passed as it is
 (`--input ORIGINAL`, plus `--format auto` when the help mentions auto, and for gaitmap
-`--columns FOOT`, the sensor of the two in the file) and nothing is converted. Otherwise (or
+`--sensor FOOT`, the sensor of the two in the file) and nothing is converted. Otherwise (or
 with --convert) the script writes gaitd's own CSV (time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,
 acc_z; docs/offline-csv.md) in convert_to_offline_csv(), the one function to delete when the
 reader is everywhere. If the reader refuses an original (exit status 2), that recording is
@@ -278,7 +278,7 @@ def native_reader(help_text, force_convert):
     if not m:
         return None
     return {"format": ["--format", "auto"] if re.search(r"\bauto\b", m.group(1)) else [],
-            "columns": re.search(r"^\s*--columns\b", help_text, re.M) is not None}
+            "sensor": re.search(r"^\s*--sensor\b", help_text, re.M) is not None}
 
 
 def read_jsonl(path):
@@ -362,8 +362,8 @@ def gaitd_input(ctx, kind, src, tag, foot=None, convert=False):
     reader = ctx["reader"]
     if reader is not None and not convert:
         extra = list(reader["format"])
-        if kind == "gaitmap" and reader["columns"]:
-            extra += ["--columns", foot]
+        if kind == "gaitmap" and reader["sensor"]:
+            extra += ["--sensor", foot]
         return ["--input", src] + extra, False
     dst = os.path.join(ctx["workdir"], tag + ".csv")
     convert_to_offline_csv(kind, src, dst, foot)
@@ -1056,6 +1056,7 @@ def aggregate_ipol(recs):
         "stride_time_pairs": st_stats["n"], "stride_time_source": src,
         "stride_time_source_counts": dict(sorted(sources.items())),
         "stride_time_mae_ms": st_stats["mae_ms"], "stride_time_mean_ms": st_stats["mean_ms"],
+        "stride_time_median_abs_ms": quantile(np.abs(st), 50),
         "ic": ms_stats(ic), "fc": ms_stats(fc),
         "legs": len(legs), "legs_median_m": quantile(legs, 50), "legs_p5_m": quantile(legs, 5),
         "legs_min_m": float(min(legs)) if legs else None,
@@ -1122,8 +1123,9 @@ def report_ipol(r, det, args):
          f"{r['matched']} / {r['strides_in_trial']} ({fmt(r['precision_pct'], '.2f')} %); "
          f"{r['unmatched_in_trial']} extra"],
         ["matched strides that are invalid", f"{r['matched_invalid']} ({reasons})"],
-        ["stride time: MAE (mean), ms, pairs, from",
-         f"{fmt(r['stride_time_mae_ms'])} ({fmt(r['stride_time_mean_ms'], '+.1f')}), "
+        ["stride time: MAE (mean; median \\|error\\|), ms, pairs, from",
+         f"{fmt(r['stride_time_mae_ms'])} ({fmt(r['stride_time_mean_ms'], '+.1f')}; "
+         f"{fmt(r['stride_time_median_abs_ms'])}), "
          f"{r['stride_time_pairs']} pairs, "
          + (", ".join(f"{k} {v}" for k, v in r["stride_time_source_counts"].items()) or "—")],
     ]
