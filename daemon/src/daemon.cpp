@@ -645,6 +645,17 @@ void Daemon::on_stride(Sensor& s, const est::StrideResult& r) {
   st.valid = r.valid();
   if (!st.valid)
     st.reason = est::stride_reason_string(r.reasons);
+  st.samples_lost = r.samples_lost;
+  if (r.notes != est::kNoteNone)
+    st.notes = est::stride_note_string(r.notes);
+  // A gait event not found (not finite) is NULL in the store as it is absent from the JSON.
+  const auto event = [](double x) { return std::isfinite(x) ? x : StoredStride::kUnknown; };
+  st.t_pre_ic_s = event(r.t_pre_ic_s);
+  st.t_fc_s = event(r.t_fc_s);
+  st.t_ic_s = event(r.t_ic_s);
+  st.stride_time_s = event(r.stride_time_s);
+  st.stance_time_s = event(r.stance_time_s);
+  st.swing_time_s = event(r.swing_time_s);
   st.json = text.substr(0, text.size() - 1);
   // The index is taken now: a stride the store refuses leaves a gap in the indices.
   ++s.next_index;

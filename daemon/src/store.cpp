@@ -50,8 +50,24 @@ CREATE INDEX strides_by_time ON strides (time_unix_s, device, idx);
 CREATE INDEX strides_by_session ON strides (session);
 )sql";
 
+// Version 2 (protocol 1.5): samples_lost, notes and the gait events of each stride. A store
+// of version 1 gets the columns in place (its strides NULL in them: not measured then); a new
+// store is created as version 1 and gets them the same way, so that both have one schema.
+constexpr const char* kSchemaV2 = R"sql(
+ALTER TABLE strides ADD COLUMN samples_lost INTEGER CHECK (samples_lost >= 0);
+ALTER TABLE strides ADD COLUMN notes TEXT;
+ALTER TABLE strides ADD COLUMN t_pre_ic_s REAL;
+ALTER TABLE strides ADD COLUMN t_fc_s REAL;
+ALTER TABLE strides ADD COLUMN t_ic_s REAL;
+ALTER TABLE strides ADD COLUMN stride_time_s REAL;
+ALTER TABLE strides ADD COLUMN stance_time_s REAL;
+ALTER TABLE strides ADD COLUMN swing_time_s REAL;
+)sql";
+
 constexpr const char* kStrideColumns =
-    "device, idx, session, time_unix_s, t_start_s, t_end_s, length_m, valid, reason, json";
+    "device, idx, session, time_unix_s, t_start_s, t_end_s, length_m, valid, reason, json, "
+    "samples_lost, notes, t_pre_ic_s, t_fc_s, t_ic_s, stride_time_s, stance_time_s, "
+    "swing_time_s";
 
 struct DbClose {
   void operator()(sqlite3* db) const { sqlite3_close_v2(db); }
@@ -218,7 +234,9 @@ void Store::Impl::migrate() {
     } else if (app != kApplicationId) {
       fail("not a gaitd store (application_id " + std::to_string(app) + ")");
     }
-    // Later schema versions: `if (version < 2) { ALTER ... }` here, in order.
+    // Each later version's changes, in order, from the version the file has.
+    if (version < 2)
+      exec(kSchemaV2, "cannot migrate the schema to version 2");
     exec(("PRAGMA user_version = " + std::to_string(kSchemaVersion)).c_str(),
          "cannot set user_version");
     exec("COMMIT", "cannot commit the schema");
@@ -249,6 +267,20 @@ void Store::Impl::insert(const StoredStride& s) {
   else
     u.bind(9, std::string_view(s.reason));
   u.bind(10, std::string_view(s.json));
+  if (s.samples_lost)
+    u.bind(11, std::int64_t{*s.samples_lost});
+  else
+    u.bind_null(11);
+  if (s.notes.empty())
+    u.bind_null(12);
+  else
+    u.bind(12, std::string_view(s.notes));
+  u.bind(13, s.t_pre_ic_s)
+      .bind(14, s.t_fc_s)
+      .bind(15, s.t_ic_s)
+      .bind(16, s.stride_time_s)
+      .bind(17, s.stance_time_s)
+      .bind(18, s.swing_time_s);
   u.run();
 }
 
@@ -264,6 +296,15 @@ StoredStride Store::Impl::read_stride(const Use& u) {
   s.valid = u.int64(7) != 0;
   s.reason = u.text(8);
   s.json = u.text(9);
+  if (!u.is_null(10))
+    s.samples_lost = static_cast<std::uint32_t>(u.int64(10));
+  s.notes = u.text(11);
+  s.t_pre_ic_s = u.real(12);
+  s.t_fc_s = u.real(13);
+  s.t_ic_s = u.real(14);
+  s.stride_time_s = u.real(15);
+  s.stance_time_s = u.real(16);
+  s.swing_time_s = u.real(17);
   return s;
 }
 
@@ -324,7 +365,8 @@ Store::Store(const std::filesystem::path& db) : path_(db), impl_(std::make_uniqu
       "FROM sessions ORDER BY id");
   m.session_config = m.prepare("SELECT config_text FROM sessions WHERE id = ?1");
   m.insert_stride = m.prepare((std::string("INSERT INTO strides (") + kStrideColumns +
-                               ") VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)")
+                               ") VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, "
+                               "?14, ?15, ?16, ?17, ?18)")
                                   .c_str());
   m.next_index = m.prepare("SELECT max(idx) FROM strides WHERE device = ?1");
   m.count = m.prepare("SELECT count(*) FROM strides");

@@ -12,6 +12,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <span>
@@ -37,6 +38,8 @@ class StoreError : public std::runtime_error {
 };
 
 struct StoredStride {
+  static constexpr double kUnknown = std::numeric_limits<double>::quiet_NaN();
+
   std::string device;
   std::uint64_t index = 0;            // per device, monotonic across restarts (next_stride_index)
   std::int64_t session = 0;           // a session id from begin_session()
@@ -46,6 +49,13 @@ struct StoredStride {
   bool valid = true;
   std::string reason;  // why invalid; empty when valid
   std::string json;    // the exact STRIDE object (one line, no newline) as announced
+  // Schema version 2 (protocol 1.5). A stride stored by an older gaitd has none of them:
+  // samples_lost nullopt, notes empty, every time NaN.
+  std::optional<std::uint32_t> samples_lost;  // samples missing in bridged gaps of the motion
+  std::string notes;                          // StrideNote words ("gap"); empty when none
+  // The gait events (StrideResult), sensor time, s; NaN when not found (NULL in the table).
+  double t_pre_ic_s = kUnknown, t_fc_s = kUnknown, t_ic_s = kUnknown;
+  double stride_time_s = kUnknown, stance_time_s = kUnknown, swing_time_s = kUnknown;
 };
 
 struct SessionInfo {
@@ -104,7 +114,7 @@ class Store {
   std::string integrity_check() const;  // PRAGMA integrity_check: "ok" when fine
   const std::filesystem::path& path() const { return path_; }
 
-  static constexpr int kSchemaVersion = 1;           // PRAGMA user_version
+  static constexpr int kSchemaVersion = 2;           // PRAGMA user_version
   static constexpr int kApplicationId = 0x67616974;  // PRAGMA application_id, "gait"
 
  private:

@@ -75,6 +75,64 @@ std::string raw_sql(const fs::path& db, const std::string& sql) {
   return out;
 }
 
+// Runs SQL text of several statements on the file with a separate connection; returns
+// SQLite's error message, "" when all went well.
+std::string raw_exec(const fs::path& db, const std::string& sql) {
+  sqlite3* h = nullptr;
+  EXPECT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
+  char* err = nullptr;
+  std::string out;
+  if (sqlite3_exec(h, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK)
+    out = err ? err : "error";
+  sqlite3_free(err);
+  sqlite3_close(h);
+  return out;
+}
+
+// The schema of version 1 as gaitd created it up to protocol 1.4 (docs/store.md), written
+// here and not taken from the Store: a file as the old gaitd left it.
+constexpr const char* kOldSchemaV1 = R"sql(
+PRAGMA journal_mode = WAL;
+BEGIN;
+CREATE TABLE sessions (
+  id             INTEGER PRIMARY KEY,
+  started_unix_s REAL NOT NULL,
+  ended_unix_s   REAL,
+  end_state      TEXT NOT NULL DEFAULT 'running'
+                 CHECK (end_state IN ('running', 'clean', 'unclean')),
+  release        TEXT NOT NULL,
+  config_path    TEXT NOT NULL,
+  config_text    TEXT NOT NULL
+) STRICT;
+CREATE TABLE strides (
+  id          INTEGER PRIMARY KEY,
+  device      TEXT NOT NULL,
+  idx         INTEGER NOT NULL CHECK (idx >= 0),
+  session     INTEGER NOT NULL REFERENCES sessions (id),
+  time_unix_s REAL NOT NULL,
+  t_start_s   REAL,
+  t_end_s     REAL,
+  length_m    REAL,
+  valid       INTEGER NOT NULL CHECK (valid IN (0, 1)),
+  reason      TEXT,
+  json        TEXT NOT NULL,
+  UNIQUE (device, idx)
+) STRICT;
+CREATE INDEX strides_by_time ON strides (time_unix_s, device, idx);
+CREATE INDEX strides_by_session ON strides (session);
+PRAGMA application_id = 1734437236;
+PRAGMA user_version = 1;
+COMMIT;
+)sql";
+
+// A STRIDE line as a gaitd of protocol 1.4 announced and stored it: no events.
+std::string old_stride_line(const std::string& device, std::uint64_t index, bool valid) {
+  return R"({"class":"STRIDE","device":")" + device + R"(","index":)" + std::to_string(index) +
+         R"(,"session":1,"time":"2024-05-01T10:00:00.000Z","t_start_s":1.25,"length_m":1.4321,)"
+         R"("n_samples":160,"valid":)" +
+         (valid ? std::string("true}") : std::string(R"(false,"reason":"too_long"})"));
+}
+
 class StoreTest : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -345,6 +403,200 @@ TEST_F(StoreTest, InvalidStrideWithNonFiniteValuesRoundTrips) {
   bad = make_stride("left", std::uint64_t{1} << 63, id, 6.0);
   EXPECT_THROW(s.add_stride(bad), StoreError);
   EXPECT_EQ(s.stride_count(), 1u);
+}
+
+// The gait events, samples_lost and notes (schema 2) come back as stored; an event not found
+// (NaN) is NULL in its column, and so is a stride's samples_lost when not given.
+TEST_F(StoreTest, GaitEventsAndNotesRoundTrip) {
+  Store s(db_);
+  const auto id = s.begin_session(0.0, "r", "c", "");
+  StoredStride x = make_stride("left", 0, id, 5.0);
+  x.samples_lost = 3;
+  x.notes = "gap";
+  x.t_pre_ic_s = 1.23;
+  x.t_fc_s = 1.9;
+  x.t_ic_s = 2.31;
+  x.stride_time_s = 1.08;
+  x.stance_time_s = 0.67;
+  x.swing_time_s = 0.41;
+  s.add_stride(x);
+  StoredStride y = make_stride("left", 1, id, 6.0);
+  y.samples_lost = 0;
+  y.t_pre_ic_s = 2.31;
+  y.t_ic_s = 3.4;
+  y.stride_time_s = 1.09;  // no foot-off found: t_fc_s, stance and swing times unknown
+  s.add_stride(y);
+  s.add_stride(make_stride("left", 2, id, 7.0));  // nothing known
+
+  const auto back = s.strides(std::string("left"), 0, 10);
+  ASSERT_EQ(back.size(), 3u);
+  EXPECT_EQ(back[0].samples_lost, std::optional<std::uint32_t>(3));
+  EXPECT_EQ(back[0].notes, "gap");
+  EXPECT_DOUBLE_EQ(back[0].t_pre_ic_s, 1.23);
+  EXPECT_DOUBLE_EQ(back[0].t_fc_s, 1.9);
+  EXPECT_DOUBLE_EQ(back[0].t_ic_s, 2.31);
+  EXPECT_DOUBLE_EQ(back[0].stride_time_s, 1.08);
+  EXPECT_DOUBLE_EQ(back[0].stance_time_s, 0.67);
+  EXPECT_DOUBLE_EQ(back[0].swing_time_s, 0.41);
+  EXPECT_EQ(back[0].json, x.json);
+
+  EXPECT_EQ(back[1].samples_lost, std::optional<std::uint32_t>(0));
+  EXPECT_EQ(back[1].notes, "");
+  EXPECT_DOUBLE_EQ(back[1].t_ic_s, 3.4);
+  EXPECT_DOUBLE_EQ(back[1].stride_time_s, 1.09);
+  EXPECT_TRUE(std::isnan(back[1].t_fc_s));
+  EXPECT_TRUE(std::isnan(back[1].stance_time_s));
+  EXPECT_TRUE(std::isnan(back[1].swing_time_s));
+
+  EXPECT_FALSE(back[2].samples_lost);
+  EXPECT_TRUE(std::isnan(back[2].t_pre_ic_s));
+  EXPECT_EQ(s.latest("left")->index, 2u);
+
+  // In plain SQL: NULL for what is not known, the numbers otherwise.
+  EXPECT_EQ(raw_sql(db_, "SELECT count(*) FROM strides WHERE t_fc_s IS NULL"), "2");
+  EXPECT_EQ(raw_sql(db_, "SELECT count(*) FROM strides WHERE notes IS NULL"), "2");
+  EXPECT_EQ(raw_sql(db_, "SELECT samples_lost FROM strides WHERE idx = 0"), "3");
+  EXPECT_EQ(raw_sql(db_, "SELECT samples_lost IS NULL FROM strides WHERE idx = 2"), "1");
+  EXPECT_EQ(raw_sql(db_, "SELECT notes FROM strides WHERE idx = 0"), "gap");
+  EXPECT_EQ(raw_sql(db_,
+                    "SELECT round(stance_time_s / stride_time_s, 3) FROM strides WHERE "
+                    "idx = 0"),
+            "0.62");
+}
+
+// A store written by the previous gaitd (schema 1, made here with that version's SQL) opens:
+// it is migrated in place to version 2, keeps every session and stride as it was (their
+// JSON unchanged; the new columns NULL: not measured then), takes new strides with their
+// events, and ends with the same schema as a store created new.
+TEST_F(StoreTest, MigratesAVersion1StoreKeepingEveryStride) {
+  ASSERT_EQ(raw_exec(db_, kOldSchemaV1), "");
+  ASSERT_EQ(raw_exec(db_,
+                     "INSERT INTO sessions (started_unix_s, ended_unix_s, end_state, release, "
+                     "config_path, config_text) VALUES (1000.0, 1100.0, 'clean', '0.4.0', "
+                     "'/etc/gaitd/gaitd.toml', '[daemon]'), (2000.0, NULL, 'running', '0.4.0', "
+                     "'/etc/gaitd/gaitd.toml', '[daemon]');"),
+            "");
+  struct Old {
+    std::string device;
+    std::uint64_t index;
+    std::int64_t session;
+    double time;
+    bool valid;
+  };
+  const std::vector<Old> old = {{"left_foot", 0, 1, 1001.0, true},
+                                {"right_foot", 0, 1, 1001.5, true},
+                                {"left_foot", 1, 1, 1002.0, false},
+                                {"left_foot", 2, 2, 2001.0, true},
+                                {"right_foot", 1, 2, 2001.5, true}};
+  for (const Old& o : old) {
+    const std::string sql =
+        "INSERT INTO strides (device, idx, session, time_unix_s, t_start_s, t_end_s, length_m, "
+        "valid, reason, json) VALUES ('" +
+        o.device + "', " + std::to_string(o.index) + ", " + std::to_string(o.session) + ", " +
+        std::to_string(o.time) + ", 1.25, 2.35, " + (o.valid ? "1.4321" : "NULL") + ", " +
+        (o.valid ? "1, NULL" : "0, 'too_long'") + ", '" +
+        old_stride_line(o.device, o.index, o.valid) + "');";
+    ASSERT_EQ(raw_exec(db_, sql), "") << sql;
+  }
+  ASSERT_EQ(raw_sql(db_, "PRAGMA user_version"), "1");
+
+  {
+    Store s(db_);
+    EXPECT_EQ(raw_sql(db_, "PRAGMA user_version"), "2");
+    EXPECT_EQ(s.stride_count(), old.size());
+    const auto all = s.strides(std::nullopt, 0, 100);
+    ASSERT_EQ(all.size(), old.size());
+    for (std::size_t i = 0; i < old.size(); ++i) {  // the order of time_unix_s
+      SCOPED_TRACE(i);
+      EXPECT_EQ(all[i].device, old[i].device);
+      EXPECT_EQ(all[i].index, old[i].index);
+      EXPECT_EQ(all[i].session, old[i].session);
+      EXPECT_DOUBLE_EQ(all[i].time_unix_s, old[i].time);
+      EXPECT_EQ(all[i].valid, old[i].valid);
+      EXPECT_EQ(all[i].reason, old[i].valid ? "" : "too_long");
+      EXPECT_EQ(all[i].json, old_stride_line(old[i].device, old[i].index, old[i].valid));
+      EXPECT_EQ(std::isnan(all[i].length_m), !old[i].valid);
+      EXPECT_FALSE(all[i].samples_lost);
+      EXPECT_EQ(all[i].notes, "");
+      for (double t : {all[i].t_pre_ic_s, all[i].t_fc_s, all[i].t_ic_s, all[i].stride_time_s,
+                       all[i].stance_time_s, all[i].swing_time_s})
+        EXPECT_TRUE(std::isnan(t));
+    }
+    EXPECT_EQ(s.next_stride_index("left_foot"), 3u);
+    EXPECT_EQ(s.next_stride_index("right_foot"), 2u);
+    const auto sessions = s.sessions();
+    ASSERT_EQ(sessions.size(), 2u);
+    EXPECT_EQ(sessions[0].end_state, "clean");
+    EXPECT_EQ(sessions[0].strides, 3u);
+    EXPECT_EQ(sessions[1].end_state, "running");
+    EXPECT_EQ(s.session_config(1), "[daemon]");
+
+    // The next daemon run: its session and a stride with its events.
+    const auto id = s.begin_session(3000.0, "0.5.0", "/etc/gaitd/gaitd.toml", "");
+    EXPECT_EQ(s.sessions()[1].end_state, "unclean");
+    StoredStride x = make_stride("left_foot", s.next_stride_index("left_foot"), id, 3001.0);
+    x.samples_lost = 0;
+    x.t_pre_ic_s = 4.2;
+    x.t_fc_s = 4.9;
+    x.stance_time_s = 0.7;
+    s.add_stride(x);
+    const auto last = s.latest("left_foot");
+    ASSERT_TRUE(last);
+    EXPECT_EQ(last->index, 3u);
+    EXPECT_DOUBLE_EQ(last->stance_time_s, 0.7);
+    EXPECT_EQ(last->samples_lost, std::optional<std::uint32_t>(0));
+    EXPECT_EQ(s.integrity_check(), "ok");
+  }
+
+  // Opened again: already version 2, nothing to do; all six strides there.
+  {
+    Store s(db_);
+    EXPECT_EQ(s.stride_count(), old.size() + 1);
+    EXPECT_EQ(raw_sql(db_, "PRAGMA user_version"), "2");
+  }
+
+  // One schema, whichever way the file got it.
+  const fs::path fresh = dir_ / "fresh.db";
+  { Store s(fresh); }
+  for (const char* q : {"SELECT sql FROM sqlite_schema WHERE name = 'strides'",
+                        "SELECT group_concat(name || ' ' || type, ', ') FROM "
+                        "pragma_table_info('strides')",
+                        "SELECT group_concat(name, ', ') FROM sqlite_schema"}) {
+    EXPECT_EQ(raw_sql(db_, q), raw_sql(fresh, q)) << q;
+  }
+  EXPECT_EQ(raw_sql(fresh,
+                    "SELECT group_concat(name, ',') FROM pragma_table_info('strides') "
+                    "WHERE cid >= 11"),
+            "samples_lost,notes,t_pre_ic_s,t_fc_s,t_ic_s,stride_time_s,stance_time_s,"
+            "swing_time_s");
+}
+
+// A migration that fails part-way (here: a version-1 file that somebody gave a column of the
+// same name) changes nothing: the file stays version 1 with its strides, and the message
+// says why.
+TEST_F(StoreTest, FailedMigrationLeavesTheStoreAsItWas) {
+  ASSERT_EQ(raw_exec(db_, kOldSchemaV1), "");
+  ASSERT_EQ(raw_exec(db_,
+                     "INSERT INTO sessions (started_unix_s, release, config_path, "
+                     "config_text) VALUES (1.0, '0.4.0', 'c', '');"
+                     "INSERT INTO strides (device, idx, session, time_unix_s, valid, json) "
+                     "VALUES ('left', 0, 1, 2.0, 1, '{}');"
+                     "ALTER TABLE strides ADD COLUMN t_fc_s REAL;"),
+            "");
+  try {
+    Store s(db_);
+    ADD_FAILURE() << "no exception";
+  } catch (const StoreError& e) {
+    EXPECT_THAT(e.what(), HasSubstr(db_.string()));
+    EXPECT_THAT(e.what(), HasSubstr("cannot migrate the schema to version 2"));
+    EXPECT_THAT(e.what(), HasSubstr("duplicate column name: t_fc_s"));
+  }
+  EXPECT_EQ(raw_sql(db_, "PRAGMA user_version"), "1");
+  EXPECT_EQ(raw_sql(db_,
+                    "SELECT count(*) FROM pragma_table_info('strides') WHERE name = "
+                    "'samples_lost'"),
+            "0");
+  EXPECT_EQ(raw_sql(db_, "SELECT count(*) FROM strides"), "1");
 }
 
 // ── The writer thread ───────────────────────────────────────────────────────────────────
