@@ -87,9 +87,11 @@ struct Column {
   std::size_t width;
   bool right;
 };
+// STANCE_S and SWING_S are the gait events' stance_time_s and swing_time_s (protocol 1.5:
+// contact, IC to FC and FC to IC), not the foot-flat stance_s and swing_s.
 constexpr Column kStrideCols[] = {
-    {"TIME", 12, false},    {"DEVICE", 12, false}, {"INDEX", 7, true},
-    {"LENGTH_M", 8, true},  {"DUR_S", 6, true},    {"SPEED_M/S", 9, true},
+    {"TIME", 12, false},    {"DEVICE", 12, false}, {"INDEX", 7, true},   {"LENGTH_M", 8, true},
+    {"DUR_S", 6, true},     {"STANCE_S", 8, true}, {"SWING_S", 7, true}, {"SPEED_M/S", 9, true},
     {"DHEAD_DEG", 9, true}, {"CLEAR_CM", 8, true}, {"STATUS", 0, false}};
 
 std::string fixed_row(const std::vector<std::string>& cells, std::size_t time_width) {
@@ -249,13 +251,30 @@ std::string stride_header(const FormatOptions& opt) {
 
 namespace {
 
+// " [gap, 3 samples lost]": a STRIDE's or EARLY's notes and samples_lost (protocol 1.5); ""
+// when it has neither.
+std::string notes_text(const Json& s) {
+  const std::string notes = str(s, "notes", "");
+  const std::uint64_t lost = count(s, "samples_lost");
+  if (notes.empty() && lost == 0)
+    return "";
+  std::string out = " [" + notes;
+  if (lost > 0)
+    out += (notes.empty() ? "" : ", ") + std::to_string(lost) +
+           (lost == 1 ? " sample lost" : " samples lost");
+  return out + "]";
+}
+
 // A row of the stride table for a STRIDE or an EARLY object (which has no clearance: "-").
+// Stance and swing are "-" where the gait events were not found (or from a gaitd before 1.5);
+// the status ends in the notes, e.g. " [gap, 3 samples lost]".
 std::string stride_table_row(const Json& s, const FormatOptions& opt, const std::string& status) {
-  return fixed_row(
-      {clock_time(s, opt), str(s, "device"), integer(s, "index"), fixed(num(s, "length_m"), 3),
-       fixed(num(s, "duration_s"), 3), fixed(num(s, "speed_mps"), 3),
-       fixed(num(s, "heading_change_deg"), 1), fixed(num(s, "max_clearance_m"), 1, 100.0), status},
-      time_width(opt));
+  return fixed_row({clock_time(s, opt), str(s, "device"), integer(s, "index"),
+                    fixed(num(s, "length_m"), 3), fixed(num(s, "duration_s"), 3),
+                    fixed(num(s, "stance_time_s"), 3), fixed(num(s, "swing_time_s"), 3),
+                    fixed(num(s, "speed_mps"), 3), fixed(num(s, "heading_change_deg"), 1),
+                    fixed(num(s, "max_clearance_m"), 1, 100.0), status + notes_text(s)},
+                   time_width(opt));
 }
 
 }  // namespace

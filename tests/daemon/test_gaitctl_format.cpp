@@ -41,6 +41,8 @@ Json a_stride(std::uint64_t index = 1234, bool valid = true) {
   r.result.speed_mps = 1.1004 / 1.32;
   r.result.heading_change_rad = -10 * est::kDegToRad;
   r.result.max_clearance_m = 0.1254;
+  r.result.stance_time_s = 0.7912;  // the gait events' (1.5): IC to FC
+  r.result.swing_time_s = 0.5288;   // FC to IC
   if (!valid)
     r.result.reasons = est::kTooShort;
   return client::stride(r);
@@ -113,17 +115,20 @@ TEST(GaitctlFormat, StrideRowsLineUpWithTheHeader) {
   const std::string header = stride_header(kUtc);
   const std::string row = stride_row(a_stride(), kUtc);
   EXPECT_EQ(header,
-            "TIME          DEVICE          INDEX  LENGTH_M   DUR_S  SPEED_M/S  DHEAD_DEG  "
-            "CLEAR_CM  STATUS\n");
+            "TIME          DEVICE          INDEX  LENGTH_M   DUR_S  STANCE_S  SWING_S  SPEED_M/S  "
+            "DHEAD_DEG  CLEAR_CM  STATUS\n");
   EXPECT_EQ(row,
-            "16:50:14.123  left_foot        1234     1.100   1.320      0.834      -10.0      "
-            "12.5  valid\n");
+            "16:50:14.123  left_foot        1234     1.100   1.320     0.791    0.529      0.834  "
+            "    -10.0      12.5  valid\n");
   EXPECT_EQ(header.find("STATUS"), row.find("valid"));
   EXPECT_EQ(header.find("CLEAR_CM") + 8, row.find("12.5") + 4);  // right-aligned
+  EXPECT_EQ(header.find("STANCE_S") + 8, row.find("0.791") + 5);
+  EXPECT_EQ(header.find("SWING_S") + 7, row.find("0.529") + 5);
 
+  // An EARLY whose gait events are not known yet: "-" (no clearance either).
   EXPECT_EQ(early_row(an_early(), kUtc),
-            "16:50:14.123  left_foot        1235     1.089   1.320      0.825       -9.5      "
-            "   -  early\n");
+            "16:50:14.123  left_foot        1235     1.089   1.320         -        -      0.825  "
+            "     -9.5         -  early\n");
   EXPECT_EQ(header.find("STATUS"), early_row(an_early(), kUtc).find("early"));
 
   const std::string bad = stride_row(a_stride(7, false), kUtc);
@@ -135,6 +140,42 @@ TEST(GaitctlFormat, StrideRowsLineUpWithTheHeader) {
 
   const FormatOptions dated{true, true};
   EXPECT_EQ(stride_header(dated).find("STATUS"), stride_row(a_stride(), dated).find("valid"));
+}
+
+// Protocol 1.5's notes: a stride with a bridged gap says so after its status, with the samples
+// lost; a stride from an older gaitd (no events, no samples_lost) prints "-" and no note.
+TEST(GaitctlFormat, StrideRowsShowTheGapNote) {
+  client::StrideRecord r;
+  r.device = "left_foot";
+  r.index = 9;
+  r.time_unix_s = kT0;
+  r.result.notes = est::kNoteGap;
+  r.result.samples_lost = 3;
+  const std::string gap = stride_row(client::stride(r), kUtc);
+  EXPECT_EQ(gap.substr(gap.find("  valid")), "  valid [gap, 3 samples lost]\n") << gap;
+  r.result.samples_lost = 1;
+  r.result.reasons = est::kSampleCounterGap;
+  const std::string bad = stride_row(client::stride(r), kUtc);
+  EXPECT_EQ(bad.substr(bad.find("  invalid")), "  invalid: counter_gap [gap, 1 sample lost]\n")
+      << bad;
+
+  client::EarlyRecord e;
+  e.device = "left_foot";
+  e.time_unix_s = kT0;
+  e.early.notes = est::kNoteGap;
+  e.early.samples_lost = 2;
+  const std::string early = early_row(client::early(e), kUtc);
+  EXPECT_EQ(early.substr(early.find("  early")), "  early [gap, 2 samples lost]\n") << early;
+
+  // As a gaitd of protocol 1.4 sent it.
+  Json old = a_stride();
+  for (const char* k : {"samples_lost", "stance_time_s", "swing_time_s", "t_pre_ic_s", "t_fc_s",
+                        "t_ic_s", "stride_time_s"})
+    old.erase(k);
+  const std::string row = stride_row(old, kUtc);
+  EXPECT_EQ(row,
+            "16:50:14.123  left_foot        1234     1.100   1.320         -        -      0.834  "
+            "    -10.0      12.5  valid\n");
 }
 
 TEST(GaitctlFormat, AttRow) {
@@ -217,6 +258,9 @@ TEST(GaitctlFormat, StridesAndPoll) {
             std::string::npos)
       << t;
   EXPECT_EQ(std::count(t.begin(), t.end(), '\n'), 4);
+  // The history's rows are the watch's, stance and swing from the gait events included.
+  EXPECT_NE(t.find(stride_row(a_stride(1233), FormatOptions{true, true})), std::string::npos) << t;
+  EXPECT_NE(t.find("     0.791    0.529  "), std::string::npos) << t;
   q.device.reset();
   EXPECT_EQ(strides_text(client::strides_reply(q, {}, false), kUtc),
             "no strides from index 1233\n");
@@ -290,6 +334,14 @@ TEST(GaitctlWatchPrinter, JsonShutdownErrorAndVersionMismatch) {
   const std::string st = text(a_stride());
   for (int i = 0; i < 5; ++i)
     EXPECT_FALSE(j.feed(st).exit_code);  // -n 0: no limit
+  // The line as it came, the gait events and notes (1.5) with it.
+  client::StrideRecord gap;
+  gap.device = "left_foot";
+  gap.result.notes = est::kNoteGap;
+  gap.result.samples_lost = 3;
+  gap.result.t_fc_s = 10.25;
+  const std::string with_gap = text(client::stride(gap));
+  EXPECT_EQ(j.feed(with_gap).out, with_gap + "\n");
   const Step down = j.feed(text(client::shutdown("gaitd stopping (SIGTERM)")));
   EXPECT_EQ(down.exit_code, 0);
   EXPECT_EQ(down.out, text(client::shutdown("gaitd stopping (SIGTERM)")) + "\n");
