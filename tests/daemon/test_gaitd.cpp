@@ -71,6 +71,27 @@ std::map<std::string, std::vector<Json>> strides_per_device(Client& c, std::size
   return got;
 }
 
+// The gait events of a STRIDE (protocol 1.5): those present are numbers, and each duration is
+// there exactly when both its events are, their difference (to the 1 us rounding).
+void expect_gait_events_consistent(const Json& s) {
+  for (const char* k :
+       {"t_pre_ic_s", "t_fc_s", "t_ic_s", "stride_time_s", "stance_time_s", "swing_time_s"})
+    if (s.contains(k)) {
+      EXPECT_TRUE(s[k].is_number()) << k << ": " << s.dump();
+    }
+  const auto duration = [&s](const char* d, const char* from, const char* to) {
+    const bool both = s.contains(from) && s.contains(to);
+    EXPECT_EQ(s.contains(d), both) << d << ": " << s.dump();
+    if (both && s.contains(d)) {
+      EXPECT_NEAR(s[d].get<double>(), s[to].get<double>() - s[from].get<double>(), 2.5e-6)
+          << d << ": " << s.dump();
+    }
+  };
+  duration("stride_time_s", "t_pre_ic_s", "t_ic_s");
+  duration("stance_time_s", "t_pre_ic_s", "t_fc_s");
+  duration("swing_time_s", "t_fc_s", "t_ic_s");
+}
+
 TEST(Gaitd, TwoSimulatedFeetStreamStridesToAWatcher) {
   TempDir dir;
   GaitdChild g(
@@ -107,6 +128,11 @@ TEST(Gaitd, TwoSimulatedFeetStreamStridesToAWatcher) {
       }
       EXPECT_FALSE(s.contains("reason"));
       EXPECT_EQ(s["q_end"].size(), 4u);
+      // Protocol 1.5: samples_lost always there, no gap in the simulated walk, the gait events
+      // (where the estimator found them) consistent.
+      EXPECT_EQ(s["samples_lost"], 0) << s.dump();
+      EXPECT_FALSE(s.contains("notes")) << s.dump();
+      expect_gait_events_consistent(s);
       if (i > 0) {
         EXPECT_EQ(s["index"].get<int>(), list[i - 1]["index"].get<int>() + 1);
       }
@@ -275,6 +301,34 @@ TEST(Gaitd, RestartKeepsTheStrideHistory) {
     g.child().signal(SIGTERM);
     EXPECT_TRUE(c.next("SHUTDOWN", 5s));
     EXPECT_EQ(g.child().wait(), 0);
+  }
+  // The store's columns of schema 2 hold what the STRIDE said: samples_lost, notes, and each
+  // gait event the STRIDE has (NULL, read as NaN, for each it has not).
+  {
+    gaitd::daemon::Store store(dir / "gaitd.db");
+    const auto rows = store.strides(std::string("left_foot"), 0, 100);
+    for (const Json& f : first) {
+      const auto i = f["index"].get<std::size_t>();
+      ASSERT_LT(i, rows.size());
+      const gaitd::daemon::StoredStride& r = rows[i];
+      EXPECT_EQ(r.index, i);
+      ASSERT_TRUE(r.samples_lost);
+      EXPECT_EQ(*r.samples_lost, f["samples_lost"].get<std::uint32_t>());
+      EXPECT_EQ(r.notes, f.value("notes", std::string()));
+      const std::pair<const char*, double> events[] = {{"t_pre_ic_s", r.t_pre_ic_s},
+                                                       {"t_fc_s", r.t_fc_s},
+                                                       {"t_ic_s", r.t_ic_s},
+                                                       {"stride_time_s", r.stride_time_s},
+                                                       {"stance_time_s", r.stance_time_s},
+                                                       {"swing_time_s", r.swing_time_s}};
+      for (const auto& [key, value] : events) {
+        if (f.contains(key)) {
+          EXPECT_NEAR(value, f[key].get<double>(), 5e-7) << key << " of stride " << i;
+        } else {
+          EXPECT_TRUE(std::isnan(value)) << key << " of stride " << i;
+        }
+      }
+    }
   }
   GaitdChild g(dir, cfg, "gaitd2.log");
   Client c(dir / "gaitd.sock");
