@@ -73,6 +73,8 @@ constexpr auto kEstimatorKeys = std::to_array<std::string_view>({"detector",
                                                                  "preroll_s",
                                                                  "min_motion_s",
                                                                  "min_swing_s",
+                                                                 "min_stride_m",
+                                                                 "shuffle_max_lift_m",
                                                                  "max_swing_s",
                                                                  "max_sample_gap_s",
                                                                  "midpoint_rate",
@@ -95,7 +97,8 @@ constexpr auto kEstimatorKeys = std::to_array<std::string_view>({"detector",
 constexpr auto kGyroDetectorKeys =
     std::to_array<std::string_view>({"axis", "still_threshold_dps", "motion_threshold_dps"});
 constexpr auto kShoeKeys = std::to_array<std::string_view>(
-    {"window_s", "sigma_accel_mps2", "sigma_gyro_dps", "gamma", "gravity_mps2"});
+    {"window_s", "sigma_accel_mps2", "sigma_gyro_dps", "gamma", "gravity_mps2", "adaptive",
+     "adaptive_horizon_s", "adaptive_factor"});
 constexpr auto kSimKeys = std::to_array<std::string_view>(
     {"temp_c", "quality", "seed", "stride_length_m", "stride_time_s", "heading_change_deg",
      "phase_offset_s", "duration_s", "calibration_temps_c"});
@@ -524,6 +527,8 @@ class Reader {
     opt_number(t, p, "preroll_s", &s.preroll_s, Bound::kNonNegative);
     opt_number(t, p, "min_motion_s", &s.min_motion_s, Bound::kPositive);
     opt_number(t, p, "min_swing_s", &s.min_swing_s, Bound::kNonNegative);
+    opt_number(t, p, "min_stride_m", &s.min_stride_m, Bound::kNonNegative);
+    opt_number(t, p, "shuffle_max_lift_m", &s.shuffle_max_lift_m, Bound::kNonNegative);
     opt_number(t, p, "max_swing_s", &s.max_swing_s, Bound::kPositive);
     opt_number(t, p, "max_sample_gap_s", &s.max_sample_gap_s, Bound::kPositive);
     opt_bool(t, p, "midpoint_rate", &s.midpoint_rate);
@@ -576,6 +581,10 @@ class Reader {
         s.shoe_detector.sigma_gyro_radps = x * kDeg;
       opt_number(*h, hp, "gamma", &s.shoe_detector.gamma, Bound::kPositive);
       opt_number(*h, hp, "gravity_mps2", &s.shoe_detector.gravity_mps2, Bound::kPositive);
+      opt_bool(*h, hp, "adaptive", &s.shoe_detector.adaptive);
+      opt_number(*h, hp, "adaptive_horizon_s", &s.shoe_detector.adaptive_horizon_s,
+                 Bound::kPositive);
+      opt_number(*h, hp, "adaptive_factor", &s.shoe_detector.adaptive_factor, Bound::kPositive);
     }
   }
 

@@ -102,6 +102,8 @@ class Parser {
     o_.settings.slerp = !no_slerp_;
     o_.settings.midpoint_rate = !no_midpoint_rate_;
     o_.settings.rest_bias = !no_rest_bias_;
+    if (shoe_fixed_)
+      o_.settings.shoe_detector.adaptive = false;
     o_.settings.stance_alignment =
         stance_alignment_ == "mean" ? est::StanceAlignment::kMean : est::StanceAlignment::kTracked;
     o_.sim.quality = *est::sim::parse_quality(o_.sim.quality_name);  // checked by IsMember
@@ -320,7 +322,15 @@ class Parser {
     setting("--shoe-sigma-gyro", &s.shoe_detector.sigma_gyro_radps, kDeg, "deg/s",
             "--detector shoe: rate tolerated, deg/s");
     setting("--shoe-gamma", &s.shoe_detector.gamma, 1.0, "",
-            "--detector shoe: threshold on the test statistic");
+            "--detector shoe: threshold on the test statistic (the floor of the adaptive one)");
+    app_.add_flag("--shoe-fixed", shoe_fixed_,
+                  "--detector shoe: the fixed threshold --shoe-gamma of Skog et al. (2010) "
+                  "instead of the one that adapts to the recording's foot-flat level")
+        ->group(kEstimator);
+    setting("--shoe-adaptive-factor", &s.shoe_detector.adaptive_factor, 1.0, "",
+            "--detector shoe: the adaptive threshold over the foot-flat floor");
+    setting("--shoe-adaptive-horizon", &s.shoe_detector.adaptive_horizon_s, 1.0, "s",
+            "--detector shoe: memory of the adaptive threshold's levels, s");
     setting("--min-still", &s.min_still_s, 1.0, "s", "Shortest foot-flat, s");
     setting("--preroll", &s.preroll_s, 1.0, "s",
             "The integration starts this long before the detected heel-off (not before the "
@@ -340,7 +350,13 @@ class Parser {
     setting("--max-swing", &s.max_swing_s, 1.0, "s",
             "A longer motion is dropped as invalid and the estimator re-aligns, s");
     setting("--max-gap", &s.max_sample_gap_s, 1.0, "s",
-            "A larger step between time stamps is a time jump (the stride is invalid), s");
+            "Lost samples up to this long are bridged (the stride kept, noted \"gap\"); a larger "
+            "step between time stamps is a time jump (the stride is invalid), s");
+    setting("--min-stride", &s.min_stride_m, 1.0, "m",
+            "A motion that moves the foot less than this and lifts it less than --shuffle-lift is a "
+            "shuffle, not a stride (counted, not reported), m");
+    setting("--shuffle-lift", &s.shuffle_max_lift_m, 1.0, "m",
+            "See --min-stride: a motion that lifts the foot this high is a stride, m");
     setting("--settle", &s.settle_s, 1.0, "s",
             "Foot-flat time after a detected onset left out of the accelerometer means (the foot "
             "may still settle); shorter than --min-still, s",
@@ -457,6 +473,7 @@ class Parser {
   bool no_slerp_ = false;
   bool no_midpoint_rate_ = false;
   bool no_rest_bias_ = false;
+  bool shoe_fixed_ = false;
   std::string stance_alignment_ = "tracked";
 };
 

@@ -42,6 +42,10 @@ std::string ShoeDetectorSettings::validate() const {
     o << "SHOE gamma must be > 0\n";
   if (!(gravity_mps2 > 0.0))
     o << "SHOE gravity must be > 0 m/s²\n";
+  if (!(adaptive_horizon_s > 0.0 && adaptive_horizon_s <= 60.0))
+    o << "SHOE adaptive horizon must be in (0, 60] s\n";
+  if (!(adaptive_factor >= 1.0 && adaptive_factor <= 1000.0))
+    o << "SHOE adaptive factor must be in [1, 1000]\n";
   return join_lines(o);
 }
 
@@ -73,6 +77,48 @@ ShoeDetector::ShoeDetector(const ShoeDetectorSettings& s, double rate_hz) : s_(s
   inv_w_ = 1.0 / static_cast<double>(window());
   buf_.resize(4 * window());
   gyro_term_.resize(buf_.size());
+  gamma_k_ = s_.gamma;
+  if (s_.adaptive) {
+    // Blocks of about 0.1 s: the levels move in steps of a block, a small part of a stride.
+    block_len_ = static_cast<std::size_t>(std::max(1.0, std::round(0.1 * rate_hz)));
+    blocks_ = static_cast<std::size_t>(
+        std::max(1.0, std::ceil(s_.adaptive_horizon_s * rate_hz / static_cast<double>(block_len_))));
+    ring_min_.assign(blocks_, 0.0);
+    ring_max_.assign(blocks_, 0.0);
+    work_.reserve(blocks_);
+    block_min_ = std::numeric_limits<double>::infinity();
+    block_max_ = 0.0;
+  }
+}
+
+// adaptive: a block is complete. L_s, L_min and L_max over the blocks of the horizon (those
+// there are yet), and γ_k = max(γ, min(c L_s, sqrt(L_min L_max))). A block whose statistics
+// are not finite (a bad sample in the window) says nothing about the levels and is left out;
+// so are the quiet blocks of a rest after its first three.
+void ShoeDetector::end_block() {
+  const bool finite = std::isfinite(block_min_) && std::isfinite(block_max_);
+  const bool quiet = block_max_ < 2.0 * s_.gamma;
+  quiet_run_ = quiet ? quiet_run_ + 1 : 0;
+  if (finite && quiet_run_ <= 3) {
+    ring_min_[block_next_] = block_min_;
+    ring_max_[block_next_] = block_max_;
+    block_next_ = block_next_ + 1 == blocks_ ? 0 : block_next_ + 1;
+    blocks_full_ = std::min(blocks_full_ + 1, blocks_);
+  }
+  block_n_ = 0;
+  block_min_ = std::numeric_limits<double>::infinity();
+  block_max_ = 0.0;
+  if (blocks_full_ == 0 || quiet_run_ > 3)
+    return;
+  work_.assign(ring_min_.begin(), ring_min_.begin() + static_cast<std::ptrdiff_t>(blocks_full_));
+  double lw = 0.0;
+  for (std::size_t i = 0; i < blocks_full_; ++i)
+    lw = std::max(lw, ring_max_[i]);
+  const auto lo = std::min_element(work_.begin(), work_.end());
+  const double l_min = *lo;
+  const auto q = work_.begin() + static_cast<std::ptrdiff_t>(blocks_full_ / 4);
+  std::nth_element(work_.begin(), q, work_.end());
+  gamma_k_ = std::max(s_.gamma, std::min(s_.adaptive_factor * *q, std::sqrt(l_min * lw)));
 }
 
 void ShoeDetector::set_gyro_bias(const Eigen::Vector3d& b) {
@@ -113,7 +159,7 @@ LabelledSample ShoeDetector::label(std::size_t centre) const {
     t += (w[j].f_b - s_.gravity_mps2 * g_dir).squaredNorm() * inv_sa2 + gt[j];
   t /= n;
   // NaN compares false: a non-finite sample in the window reads as motion.
-  return LabelledSample{w[centre], t < s_.gamma, t};
+  return LabelledSample{w[centre], t < gamma_k_, t};
 }
 
 // T_k of the window's centre sample when the window is all of buf_[first_, first_ + n_),
@@ -185,8 +231,13 @@ LabelView ShoeDetector::push_slot() {
   // the window is all of what the buffer holds.
   if (n_ < half_ + 1)
     return {};
-  return {&buf_[first_ + n_ - 1 - half_], still_whole_window(),
-          std::numeric_limits<double>::quiet_NaN()};
+  const ImuSample* centre = &buf_[first_ + n_ - 1 - half_];
+  if (!s_.adaptive)
+    return {centre, still_whole_window(), std::numeric_limits<double>::quiet_NaN()};
+  const double t = statistic_whole_window();
+  const bool still = t < gamma_k_;  // NaN compares false: motion
+  learn(t);
+  return {centre, still, t};
 }
 
 std::vector<LabelledSample> ShoeDetector::flush() {

@@ -24,7 +24,7 @@ std::uint32_t reasons_of(std::uint32_t flags) {
   std::uint32_t r = 0;
   if ((flags & kSaturated) != 0)
     r |= kSensorSaturated;
-  if ((flags & kCounterGap) != 0)
+  if ((flags & (kCounterGap | kGap)) == kCounterGap)  // a counter gap not bridged
     r |= kSampleCounterGap;
   if ((flags & kTempOutOfRange) != 0)
     r |= kTemperatureOutOfRange;
@@ -35,6 +35,16 @@ std::uint32_t reasons_of(std::uint32_t flags) {
   if ((flags & (kTimeBackwards | kTimeJump)) != 0)
     r |= kTimeDiscontinuity;
   return r;
+}
+
+// A sample's flags into a stride's (or a foot-flat's) reasons, notes and lost samples.
+inline void account(const ImuSample& s, std::uint32_t& reasons, std::uint32_t& notes,
+                    std::uint32_t& lost) {
+  reasons |= reasons_of(s.flags);
+  if ((s.flags & kGap) != 0) {
+    notes |= kNoteGap;
+    lost += s.lost;
+  }
 }
 
 Attitude make_attitude(const Quaternion& q) {
@@ -67,10 +77,14 @@ std::string EstimatorSettings::validate() const {
   }
   if (!(min_swing_s >= 0.0))
     o << "min_swing_s must be >= 0\n";
+  if (!(min_stride_m >= 0.0 && min_stride_m <= 1.0))
+    o << "min_stride_m must be in [0, 1] m\n";
+  if (!(shuffle_max_lift_m >= 0.0 && shuffle_max_lift_m <= 1.0))
+    o << "shuffle_max_lift_m must be in [0, 1] m\n";
   if (!(max_swing_s > min_swing_s) || !std::isfinite(max_swing_s))
     o << "max_swing_s must be a number greater than min_swing_s\n";
-  if (!(max_sample_gap_s > 0.0))
-    o << "max_sample_gap_s must be > 0\n";
+  if (!(max_sample_gap_s > 0.0) || !(max_sample_gap_s <= max_swing_s))
+    o << "max_sample_gap_s must be > 0 and at most max_swing_s\n";
   if (rate_hz > 0.0 && max_sample_gap_s * rate_hz < 1.0) {
     o << "max_sample_gap_s is shorter than one sample period at rate_hz\n";
   }
@@ -116,6 +130,7 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
   if (s_.detector == DetectorKind::kShoe) {
     detector_ = ShoeDetector(s_.shoe_detector, s_.rate_hz);
   }
+  gap_step_s_ = 1.5 / s_.rate_hz;
   min_still_n_ = samples_for(s_.min_still_s, s_.rate_hz);
   min_motion_n_ = samples_for(s_.min_motion_s, s_.rate_hz);
   settle_n_ = std::min<std::size_t>(static_cast<std::size_t>(std::round(s_.settle_s * s_.rate_hz)),
@@ -139,6 +154,7 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
   rho_.reserve(seg_.capacity());
   rr_.reserve(seg_.capacity());
   bounds_.reserve(static_cast<std::size_t>(s_.cycles_per_update));
+  events_.reserve(seg_.capacity());
   recent_.reset(preroll_n_ + 2);  // add_to_stance holds at most preroll_n_ + 2
   attitude_ = make_attitude(Quaternion::identity());
 }
@@ -221,7 +237,23 @@ void StrideEstimator::check_sample(ImuSample& s) {
       s.t_s = prev_t_;  // integrate it as a zero-length step
     } else if (dt > s_.max_sample_gap_s) {
       s.flags |= kTimeJump;
+    } else if (dt > gap_step_s_ || (s.flags & kCounterGap) != 0) [[unlikely]] {
+      // Lost samples, bridged: the time step says how many, less the steps just before it
+      // that were too short (a time stamp repeated, then one step of two periods, is no
+      // loss); a counter gap is at least one.
+      const double missing = std::round(dt * s_.rate_hz) - 1.0 - short_steps_;
+      const bool counter_gap = (s.flags & kCounterGap) != 0;
+      if (missing >= 1.0 || counter_gap) {
+        s.flags |= kGap;
+        s.lost = static_cast<std::uint32_t>(std::max(1.0, missing));
+        ++counters_.gaps_bridged;
+        counters_.samples_lost += s.lost;
+      }
     }
+    if (dt >= 0.5 / s_.rate_hz)
+      short_steps_ = 0;
+    else
+      ++short_steps_;
   }
   if ((s.flags & (kNonFinite | kMissingChannel | kImplausible)) != 0) {
     if (!w_ok || (s.flags & kMissingChannel) != 0)
@@ -318,6 +350,8 @@ void StrideEstimator::begin_stance(const ImuSample& s, std::uint64_t index, bool
   recent_.clear();
   stance_onset_t_ = s.t_s;
   stance_reasons_ = 0;
+  stance_notes_ = 0;
+  stance_lost_ = 0;
   add_to_stance(s, index, use_accel, emitted);
 }
 
@@ -327,7 +361,8 @@ void StrideEstimator::begin_stance(const ImuSample& s, std::uint64_t index, bool
 // (if not emitted yet) only once they are older.
 void StrideEstimator::add_to_stance(const ImuSample& s, std::uint64_t index, bool use_accel,
                                     bool emitted) {
-  stance_reasons_ |= reasons_of(s.flags);
+  if (s.flags != kSampleOk) [[unlikely]]
+    account(s, stance_reasons_, stance_notes_, stance_lost_);
   StanceEntry& e = recent_.push_back();
   e.b.s = s;  // e.b.q is not read in a foot-flat
   e.b.index = index;
@@ -423,6 +458,8 @@ void StrideEstimator::start_motion() {
   still_run_ = 0;
   motion_run_ = 0;
   seg_reasons_ = stance_reasons_;
+  seg_notes_ = stance_notes_;
+  seg_lost_ = stance_lost_;
   state_ = State::kMotion;
   Buffered k0 = recent_[first].b;
   if (!recent_[first].emitted)
@@ -431,6 +468,7 @@ void StrideEstimator::start_motion() {
   seg_.push_back(k0);
   xr_.clear();  // fill_xr forms x_k from k = 0
   early_done_ = false;
+  early_out_ = false;
   for (std::size_t i = first + 1; i < recent_.size(); ++i)
     append_propagated(recent_[i].b.s, recent_[i].b.index);
   heel_off_k_ = recent_.size() - first;  // the first sample the detector called moving
@@ -538,7 +576,8 @@ inline void StrideEstimator::append_with(const ImuSample& s, std::uint64_t index
   live_.t_s = s.t_s;
   live_.moving = true;
   live_.known = true;
-  seg_reasons_ |= reasons_of(s.flags);
+  if (s.flags != kSampleOk) [[unlikely]]
+    account(s, seg_reasons_, seg_notes_, seg_lost_);
 }
 
 // The common case calls nothing, and so saves no registers: a step within the series of
@@ -705,13 +744,33 @@ void StrideEstimator::make_early(std::size_t onset) {
   r.speed_mps = r.duration_s > 0.0 ? r.length_m / r.duration_s : 0.0;
   r.slerp_correction_rad = correction;
   r.reasons = seg_reasons_;
+  r.notes = seg_notes_;
+  r.samples_lost = seg_lost_;
   if (r.swing_s < s_.min_swing_s)
     r.reasons |= kTooShort;
   // Across a time stamp far off (a corrupt one: a step of 1e300 s, say) the weights of the
   // sums above are not finite; the stride itself follows, invalid, and no estimate precedes it.
   if (!p_m.allFinite() || !std::isfinite(r.heading_change_rad) || !std::isfinite(correction))
     return;
+  // Possibly a shuffle (its lift is not known here): no early estimate, since its stride may
+  // not follow.
+  if (r.length_m < s_.min_stride_m)
+    return;
+  // Of the gait events only the IC before the stride is known here (the others need the
+  // positions of the whole interval).
+  r.t_pre_ic_s = stance_onset_t_ == last_end_t_ ? last_ic_t_ : kNaN;
+  early_out_ = true;
   out_early_.push_back(r);
+}
+
+// The gait events of the stride whose samples are seg_[from .. to] (gait_events.hpp), from
+// the rate less the bias subtracted in the interval and the positions p_at of end_interval.
+template <class PositionAt>
+GaitEventTimes StrideEstimator::stride_events(std::size_t from, std::size_t to, PositionAt&& p_at) {
+  events_.clear();
+  for (std::size_t k = from; k <= to; ++k)
+    events_.add(seg_[k].s.t_s, seg_[k].s.omega_b - b_int_, p_at(k).template head<2>());
+  return events_.find(seg_[from].s.t_s, seg_[to].s.t_s);
 }
 
 // The error quaternion of an interval ending at k = m (end_interval, make_early), with f_r =
@@ -759,6 +818,10 @@ void StrideEstimator::drop_interval() {
   r.attitude_end = make_attitude(seg_.back().q);
   r.position_end_r = p_origin_r_;
   r.reasons = seg_reasons_ | kTooLong;
+  r.notes = seg_notes_;
+  r.samples_lost = seg_lost_;
+  last_ic_t_ = kNaN;  // the next stride follows a realignment: no IC before it is known
+  last_end_t_ = kNaN;
   r.n_samples = static_cast<std::uint32_t>(seg_.size());
   out_strides_.push_back(r);
   heading_src_ = seg_.back().q;
@@ -901,8 +964,23 @@ void StrideEstimator::end_interval(std::size_t onset) {
     heel_off = inner_heel_off_[i];
   }
   bounds.push_back({start, heel_off, onset, m});
+  // Shuffles (min_stride_m): one cycle per interval only, and not after an early estimate.
+  const bool may_shuffle = bounds.size() == 1 && !early_out_ && s_.min_stride_m > 0.0;
+  double pre_ic = stance_onset_t_ == last_end_t_ ? last_ic_t_ : kNaN;
   for (std::size_t i = 0; i < bounds.size(); ++i) {
     const Bounds& bd = bounds[i];
+    if (may_shuffle) {
+      const Eigen::Vector3d p0 = p_at(bd.start), d = p_at(bd.end_state) - p0;
+      double lift = 0.0;
+      for (std::size_t k = bd.start; k <= bd.end_state && lift < s_.shuffle_max_lift_m; ++k)
+        lift = std::max(lift, p_at(k).z() - p0.z());
+      if (d.head<2>().norm() < s_.min_stride_m && lift < s_.shuffle_max_lift_m) {
+        ++counters_.shuffles;
+        last_ic_t_ = kNaN;  // the foot was put down; no IC of a stride before the next one
+        last_end_t_ = seg_[bd.end_time].s.t_s;
+        continue;
+      }
+    }
     StrideResult r;
     r.index = stride_index_++;
     r.t_start_s = i == 0 ? stance_onset_t_ : seg_[bd.start].s.t_s;
@@ -931,9 +1009,21 @@ void StrideEstimator::end_interval(std::size_t onset) {
     r.position_end_r = p_origin_r_ + p_end;
     r.slerp_correction_rad = correction;
     r.reasons = seg_reasons_;
+    r.notes = seg_notes_;
+    r.samples_lost = seg_lost_;
     if (r.swing_s < s_.min_swing_s)
       r.reasons |= kTooShort;
     r.n_samples = static_cast<std::uint32_t>(bd.end_time - bd.heel_off + 1);
+    const GaitEventTimes ev = stride_events(bd.start, bd.end_state, p_at);
+    r.t_fc_s = ev.t_fc_s;
+    r.t_ic_s = ev.t_ic_s;
+    r.t_pre_ic_s = pre_ic;
+    r.stride_time_s = r.t_ic_s - r.t_pre_ic_s;
+    r.stance_time_s = r.t_fc_s - r.t_pre_ic_s;
+    r.swing_time_s = r.t_ic_s - r.t_fc_s;
+    pre_ic = r.t_ic_s;
+    last_ic_t_ = r.t_ic_s;
+    last_end_t_ = r.t_end_s;
     ++counters_.strides;
     if (!r.valid())
       ++counters_.invalid_strides;
@@ -984,6 +1074,8 @@ void StrideEstimator::end_interval(std::size_t onset) {
     track_have_ = true;
   }
   stance_reasons_ = 0;  // they were counted in this interval
+  stance_notes_ = 0;
+  stance_lost_ = 0;
   seg_.clear();
   state_ = State::kStance;
 }

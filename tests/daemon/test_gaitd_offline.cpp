@@ -547,6 +547,35 @@ class BadSensorData : public GaitdOffline {
     EXPECT_EQ(invalid, 1u) << r.out;
   }
 
+  // Samples lost and bridged (docs/estimator.md, "Packet loss"): every stride valid, the one
+  // that holds t_bad_ noted "gap" with `lost` samples, the others as in the clean run.
+  void expect_one_bridged(const Result& r, std::uint64_t lost, const std::string& counter) const {
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_THAT(r.err, HasSubstr(counter)) << r.err;
+    EXPECT_THAT(r.err, HasSubstr("samples_lost=" + std::to_string(lost))) << r.err;
+    const auto got = strides_of(r.out);
+    ASSERT_EQ(got.size(), clean_.size()) << r.out;
+    std::size_t noted = 0;
+    for (const auto& st : got) {
+      EXPECT_TRUE(st["valid"].get<bool>()) << st.dump();
+      const double t0 = st["t_start_s"].get<double>(), t1 = st["t_end_s"].get<double>();
+      if (st.contains("notes")) {
+        ++noted;
+        EXPECT_EQ(st["notes"].get<std::string>(), "gap") << st.dump();
+        EXPECT_EQ(st["samples_lost"].get<std::uint64_t>(), lost) << st.dump();
+        EXPECT_LE(t0, t_bad_) << st.dump();
+        EXPECT_GE(t1, t_bad_) << st.dump();
+        continue;
+      }
+      for (const auto& c : clean_) {
+        if (std::abs(c["t_start_s"].get<double>() - t0) < 1e-6) {
+          EXPECT_NEAR(st["length_m"].get<double>(), c["length_m"].get<double>(), 1e-3) << t0;
+        }
+      }
+    }
+    EXPECT_EQ(noted, 1u) << r.out;
+  }
+
   std::vector<nlohmann::json> clean_;
   double t_bad_ = 0.0;
   unsigned k_bad_ = 0;
@@ -574,11 +603,11 @@ TEST_F(BadSensorData, AGyroChannelAtFullScale) {
 }
 
 TEST_F(BadSensorData, GapsInTheSampleCounter) {
-  // Five samples (25 ms) lost: both frames of each.
+  // Five samples (25 ms) lost: both frames of each. Bridged: the stride stays valid.
   const Result r = run_log(edit_log([&](unsigned id, unsigned counter, auto&) {
     return !((id == kGyroId || id == kAccelId) && counter >= k_bad_ && counter < k_bad_ + 5);
   }));
-  expect_one_invalid(r, "counter_gap", "counter_gaps=1");
+  expect_one_bridged(r, 5, "counter_gaps=1");
 }
 
 TEST_F(BadSensorData, ATemperatureOutsideTheCalibrationTable) {
@@ -623,9 +652,14 @@ TEST_F(BadSensorData, TimeGoingBackwardsOrJumpingInTheCsv) {
                        return true;
                      })),
                      "time_discontinuity", "time_backwards=1");
-  // 100 ms of rows missing, their counters too.
-  expect_one_invalid(run_csv(edit_csv([&](unsigned counter, auto&) {
+  // 100 ms of rows missing, their counters too: bridged.
+  expect_one_bridged(run_csv(edit_csv([&](unsigned counter, auto&) {
                        return !(counter >= k_bad_ && counter < k_bad_ + 20);
+                     })),
+                     20, "gaps_bridged=1");
+  // 200 ms: beyond max_sample_gap_s (0.15 s), a time jump.
+  expect_one_invalid(run_csv(edit_csv([&](unsigned counter, auto&) {
+                       return !(counter >= k_bad_ && counter < k_bad_ + 40);
                      })),
                      "counter_gap,time_discontinuity", "time_jumps=1");
   // One time stamp 100 s ahead: the jump to it and the step back from it.

@@ -127,29 +127,34 @@ TEST(SimOverPty, XbusGivesTheOfflineStrides) {
             << " strides\n";
 }
 
-TEST(SimOverPty, CorruptAndDroppedFramesAreCountedAndTheirStridesInvalid) {
+TEST(SimOverPty, CorruptAndDroppedFramesAreCountedAndTheirStridesBridged) {
   // 0.2 % of the frames never sent, 0.2 % with a bit flipped: the decoder resynchronises, counts
-  // the CRC failures and the counter gaps; the strides that lost samples are invalid with the
-  // reason, the others keep their length.
+  // the CRC failures and the counter gaps; the strides that lost samples are bridged (valid,
+  // noted "gap" with the samples lost), and every stride keeps its length.
   const PtyRun run =
       run_over_pty("native", {"--drop", "0.002", "--corrupt", "0.002", "--fault-seed", "5"}, 5700);
   ASSERT_GT(run.received.size(), 5950u);
   ASSERT_LT(run.received.size(), 6001u);
   EXPECT_GT(run.bad, 0u);  // the corrupted frames' bytes were skipped
   const auto live = strides_of(run.received, run.counts_table);
-  std::size_t invalid = 0;
+  std::size_t noted = 0, lost = 0;
   for (const est::StrideResult& s : live) {
-    if (s.valid()) {
-      EXPECT_NEAR(s.length_m, 1.10, 0.01);
+    EXPECT_TRUE(s.valid()) << est::stride_reason_string(s.reasons);
+    // One lost sample of a 200 Hz swing costs well under a centimetre.
+    EXPECT_NEAR(s.length_m, 1.10, 0.01);
+    if (s.notes != est::kNoteNone) {
+      ++noted;
+      EXPECT_EQ(est::stride_note_string(s.notes), "gap");
+      EXPECT_GT(s.samples_lost, 0u);
+      lost += s.samples_lost;
     } else {
-      ++invalid;
-      EXPECT_NE(est::stride_reason_string(s.reasons).find("counter_gap"), std::string::npos);
+      EXPECT_EQ(s.samples_lost, 0u);
     }
   }
-  EXPECT_GT(invalid, 0u);
-  EXPECT_LT(invalid, live.size());
+  EXPECT_GT(noted, 0u);
+  EXPECT_LT(noted, live.size());
   std::cout << "with faults: " << run.received.size() << " samples, " << live.size() << " strides, "
-            << invalid << " invalid\n";
+            << noted << " bridged (" << lost << " samples lost)\n";
 }
 
 }  // namespace

@@ -197,6 +197,7 @@ TEST(ShoeDetector, RunningSumsEqualTheDefinition) {
 TEST(ShoeDetector, LabelWithoutTheStatisticIsTheStatisticsLabel) {
   for (const double sigma_a : {1.0, 20.0}) {
     ShoeDetectorSettings s;
+    s.adaptive = false;  // the fixed threshold's path (the adaptive one forms T_k)
     s.sigma_accel_mps2 = sigma_a;
     ShoeDetector fast(s, 200.0), slow(s, 200.0);
     const std::size_t w = fast.window();
@@ -250,6 +251,55 @@ TEST(ShoeDetector, LabelWithoutTheStatisticIsTheStatisticsLabel) {
     EXPECT_GT(still, 1000u) << "σ_a " << sigma_a;
     EXPECT_LT(still, checked - 1000) << "σ_a " << sigma_a;
   }
+}
+
+// The adaptive threshold on a walk whose foot-flats never get below T = 2 (a constant
+// 0.85 rad/s: |ω|²/σ_ω² = 2) and whose swings reach 178 (8 rad/s), after a second of quiet
+// standing: γ at first; once the walk fills the horizon, c L_s = 4 × 2 = 8 (below the cap
+// √(2 × 178) = 19); each label is T_k < threshold(); every foot-flat sample but the edges of
+// the blocks that mix stance and swing is still, and no swing sample is.
+TEST(ShoeDetector, TheAdaptiveThresholdFollowsTheFootFlatLevel) {
+  ShoeDetectorSettings s;
+  ShoeDetector d(s, 100.0);
+  ShoeDetectorSettings fixed_s;
+  fixed_s.adaptive = false;
+  ShoeDetector fixed(fixed_s, 100.0);
+  std::size_t stance_still = 0, stance_n = 0, swing_still = 0, fixed_still = 0;
+  double gamma_walk = 0.0;
+  for (int k = 0; k < 100 * 12; ++k) {
+    const double t = k / 100.0;
+    ImuSample x;
+    x.t_s = t;
+    x.f_b = {0.0, 0.0, 9.81};
+    const double phase = std::fmod(t - 1.0, 1.0);  // stance 0.6 s, swing 0.4 s, from 1 s
+    const bool swing = t >= 1.0 && phase >= 0.6;
+    if (t >= 1.0)
+      x.omega_b = {0.0, swing ? 8.0 : std::sqrt(2.0) * 0.6, 0.0};
+    const double gamma = d.threshold();
+    const LabelView v = d.push_view(x);
+    const LabelView vf = fixed.push_view(x);
+    if (v.sample == nullptr)
+      continue;
+    EXPECT_EQ(v.still, v.statistic < gamma) << t;
+    if (t < 0.9) {
+      EXPECT_EQ(gamma, 1.0) << t;
+    }
+    const double tc = v.sample->t_s, pc = std::fmod(tc - 1.0, 1.0);
+    if (tc < 4.0)
+      continue;  // the horizon (2 s) is the walk's
+    fixed_still += vf.still ? 1 : 0;
+    gamma_walk = gamma;
+    if (pc >= 0.1 && pc < 0.5) {
+      ++stance_n;
+      stance_still += v.still ? 1 : 0;
+    } else if (pc >= 0.65 && pc < 0.95) {
+      swing_still += v.still ? 1 : 0;
+    }
+  }
+  EXPECT_NEAR(gamma_walk, 8.0, 0.5);
+  EXPECT_EQ(stance_still, stance_n);
+  EXPECT_EQ(swing_still, 0u);
+  EXPECT_EQ(fixed_still, 0u);  // γ = 1 never sees this walk's foot-flats
 }
 
 TEST(DetectorSettings, ValidateInWords) {

@@ -602,8 +602,8 @@ TEST(BadData, FlagsBecomeReasons) {
     const char* reason;
   };
   for (const C c :
-       {C{kSaturated, "saturated"}, C{kCounterGap, "counter_gap"},
-        C{kTempOutOfRange, "temperature_out_of_range"}, C{kMissingChannel, "bad_sample"}}) {
+       {C{kSaturated, "saturated"}, C{kTempOutOfRange, "temperature_out_of_range"},
+        C{kMissingChannel, "bad_sample"}}) {
     const Fed f = feed_mutated([&](std::size_t, ImuSample& s) {
       if (std::abs(s.t_s - t_bad) < 1e-6)
         s.flags |= c.flag;
@@ -631,13 +631,82 @@ TEST(BadData, TimeGoingBackwardsOrJumping) {
   ASSERT_NE(b, nullptr);
   EXPECT_EQ(stride_reason_string(b->reasons), "time_discontinuity");
 
-  // Twenty samples missing in the middle of a swing (a 100 ms gap).
+  // Forty samples missing in the middle of a swing (a 200 ms gap, beyond max_sample_gap_s).
   const Fed gap = feed_mutated(
-      [&](std::size_t, ImuSample& s) { return !(s.t_s > t_bad && s.t_s < t_bad + 0.1); });
+      [&](std::size_t, ImuSample& s) { return !(s.t_s > t_bad && s.t_s < t_bad + 0.2); });
   EXPECT_EQ(gap.counters.time_jumps, 1u);
+  EXPECT_EQ(gap.counters.gaps_bridged, 0u);
   const StrideResult* g = stride_at(gap, t_bad);
   ASSERT_NE(g, nullptr);
   EXPECT_EQ(stride_reason_string(g->reasons), "time_discontinuity");
+}
+
+// Packet loss up to max_sample_gap_s (0.15 s) is bridged: the stride stays valid, with the
+// note "gap" and the samples it lost; the other strides are untouched. What the linear
+// bridge costs in the middle of the simulated swing (docs/estimator.md, "Packet loss"):
+// under 1 cm up to 50 ms lost, 4.2 cm at 100 ms, 11.8 cm at 140 ms.
+TEST(BadData, LostSamplesAreBridged) {
+  const double t_bad = mid_swing_time();
+  const Fed clean = feed_mutated([](std::size_t, ImuSample&) { return true; });
+  for (const double lost_s : {0.01, 0.05, 0.1, 0.14}) {
+    // The samples after t_bad and before t_bad + lost_s (half a period from either, so that
+    // rounding does not decide).
+    const Fed f = feed_mutated([&](std::size_t, ImuSample& s) {
+      return !(s.t_s > t_bad + 0.0025 && s.t_s < t_bad + lost_s - 0.0025);
+    });
+    const std::string what = std::to_string(lost_s) + " s gap";
+    const auto n_lost = static_cast<std::uint32_t>(std::round(lost_s * 200.0)) - 1;
+    EXPECT_EQ(f.counters.time_jumps, 0u) << what;
+    EXPECT_EQ(f.counters.gaps_bridged, 1u) << what;
+    EXPECT_EQ(f.counters.samples_lost, n_lost) << what;
+    ASSERT_EQ(f.strides.size(), clean.strides.size()) << what;
+    std::size_t noted = 0;
+    for (std::size_t i = 0; i < f.strides.size(); ++i) {
+      const StrideResult& s = f.strides[i];
+      EXPECT_TRUE(s.valid()) << what << ": " << stride_reason_string(s.reasons);
+      if (s.notes != kNoteNone) {
+        ++noted;
+        EXPECT_EQ(stride_note_string(s.notes), "gap") << what;
+        EXPECT_EQ(s.samples_lost, n_lost) << what;
+        EXPECT_LE(s.t_start_s, t_bad) << what;
+        EXPECT_GE(s.t_end_s, t_bad) << what;
+        EXPECT_NEAR(s.length_m, clean.strides[i].length_m, lost_s <= 0.05 ? 0.01 : 0.13)
+            << what;
+      } else {
+        EXPECT_EQ(s.samples_lost, 0u) << what;
+        EXPECT_NEAR(s.length_m, clean.strides[i].length_m, 1e-6) << what;
+      }
+    }
+    EXPECT_EQ(noted, 1u) << what;
+  }
+}
+
+// A counter gap the sensor reports (kCounterGap) within a normal time step is one lost sample,
+// bridged; a repeated time stamp followed by a step of two periods is no loss at all.
+TEST(BadData, CounterGapsAreBridgedAndRepeatedStampsAreNoLoss) {
+  const double t_bad = mid_swing_time();
+  const Fed f = feed_mutated([&](std::size_t, ImuSample& s) {
+    if (std::abs(s.t_s - t_bad) < 1e-6)
+      s.flags |= kCounterGap;
+    return true;
+  });
+  EXPECT_EQ(f.counters.counter_gaps, 1u);
+  EXPECT_EQ(f.counters.samples_lost, 1u);
+  const StrideResult* g = stride_at(f, t_bad);
+  ASSERT_NE(g, nullptr);
+  EXPECT_TRUE(g->valid()) << stride_reason_string(g->reasons);
+  EXPECT_EQ(stride_note_string(g->notes), "gap");
+  double t_prev = 0.0;
+  const Fed repeated = feed_mutated([&](std::size_t, ImuSample& s) {
+    const double t = s.t_s;
+    if (std::abs(t - t_bad) < 1e-6)
+      s.t_s = t_prev;  // the stamp of the sample before it
+    t_prev = t;
+    return true;
+  });
+  EXPECT_EQ(repeated.counters.gaps_bridged, 0u);
+  EXPECT_EQ(repeated.counters.samples_lost, 0u);
+  EXPECT_EQ(repeated.counters.time_backwards, 0u);
 }
 
 // A finite value no sensor could give (a corrupt field: 1e300 rad/s) is a bad sample like a
@@ -707,6 +776,105 @@ TEST(BadData, ATimeStampFarOffSpoilsOnlyTheStridesAroundIt) {
   ASSERT_FALSE(restart.strides.empty());
   EXPECT_TRUE(restart.strides.back().valid());
   EXPECT_NEAR(restart.strides.back().t_end_s, clean.strides.back().t_end_s - t_bad, 1e-9);
+}
+
+// Foot-flats that are never quiet: an accelerometer 12 % off in scale adds (|f| - g)²/σ_a² =
+// 1.4 to every T_k, above the fixed γ = 1, and a unit that wobbles on the shoe (1 rad/s at
+// 15 Hz) as much again. The fixed threshold of Skog et al. finds no foot-flat in either; the
+// adaptive one (ShoeDetectorSettings::adaptive, the default) finds every stride of the walk.
+TEST(Detector, TheAdaptiveThresholdFindsFootFlatsThatAreNeverQuiet) {
+  const Fed clean = feed_mutated([](std::size_t, ImuSample&) { return true; });
+  auto scaled = [](std::size_t, ImuSample& s) {
+    s.f_b *= 1.12;
+    return true;
+  };
+  auto wobbling = [](std::size_t, ImuSample& s) {
+    s.omega_b.x() += std::sin(2.0 * 3.141592653589793 * 15.0 * s.t_s);
+    return true;
+  };
+  EstimatorSettings fixed;
+  fixed.shoe_detector.adaptive = false;
+  for (const bool wobble : {false, true}) {
+    const std::string what = wobble ? "wobbling unit" : "accelerometer 12 % off";
+    const Fed f_fixed = wobble ? feed_mutated(wobbling, fixed) : feed_mutated(scaled, fixed);
+    std::size_t valid_fixed = 0;
+    for (const StrideResult& s : f_fixed.strides)
+      valid_fixed += s.valid() ? 1 : 0;
+    EXPECT_EQ(valid_fixed, 0u) << what;
+    const Fed f = wobble ? feed_mutated(wobbling) : feed_mutated(scaled);
+    // The first foot-flat comes before the levels are learnt; every stride after it.
+    EXPECT_GE(f.strides.size() + 1, clean.strides.size()) << what;
+    EXPECT_LE(f.strides.size(), clean.strides.size()) << what;
+    for (const StrideResult& s : f.strides) {
+      EXPECT_TRUE(s.valid()) << what << ": stride " << s.index << " "
+                             << stride_reason_string(s.reasons);
+      // A scale error of the accelerometer scales the horizontal acceleration, and the
+      // stride with it.
+      EXPECT_NEAR(s.length_m, wobble ? 1.10 : 1.10 * 1.12, wobble ? 0.03 : 0.05) << what;
+    }
+  }
+}
+
+// A motion that neither moves the foot 10 cm nor lifts it 1.5 cm (a foot turned on the spot)
+// is a shuffle: counted, not reported as a stride, and the walk's positions go on through
+// it. With min_stride_m = 0 it is a stride.
+TEST(Detector, AFootTurnedOnTheSpotIsAShuffleNotAStride) {
+  auto run = [](double min_stride_m) {
+    EstimatorSettings es;
+    es.min_stride_m = min_stride_m;
+    StrideEstimator est(es);
+    std::vector<StrideResult> strides;
+    for (int k = 0; k < 200 * 4; ++k) {
+      ImuSample s;
+      s.t_s = k / 200.0;
+      s.f_b = {0.0, 0.0, 9.81};
+      const double t = s.t_s - 1.5;  // 0.4 s of turning about the vertical, from 1.5 s
+      if (t >= 0.0 && t < 0.4)
+        s.omega_b.z() = 2.0 * std::sin(3.141592653589793 * t / 0.4);
+      const auto o = est.feed(s);
+      strides.insert(strides.end(), o.strides.begin(), o.strides.end());
+    }
+    const auto o = est.finish();
+    strides.insert(strides.end(), o.strides.begin(), o.strides.end());
+    return std::make_pair(strides, est.counters());
+  };
+  const auto [none, c] = run(0.10);
+  EXPECT_TRUE(none.empty());
+  EXPECT_EQ(c.shuffles, 1u);
+  EXPECT_EQ(c.strides, 0u);
+  const auto [one, c0] = run(0.0);
+  ASSERT_EQ(one.size(), 1u);
+  EXPECT_EQ(c0.shuffles, 0u);
+  EXPECT_LT(one[0].length_m, 0.01);
+  EXPECT_NEAR(one[0].heading_change_rad, 2.0 * 0.4 * 2.0 / 3.141592653589793, 0.02);
+}
+
+// The gait events of the simulated walk: in order within each stride, the IC before it is the
+// previous stride's, and the contact times are the same for every stride of the periodic walk.
+TEST(GaitEvents, EveryStrideOfTheWalkHasItsEventsInOrder) {
+  const Fed f = feed_mutated([](std::size_t, ImuSample&) { return true; });
+  ASSERT_GE(f.strides.size(), 20u);
+  for (std::size_t i = 0; i < f.strides.size(); ++i) {
+    const StrideResult& s = f.strides[i];
+    ASSERT_TRUE(std::isfinite(s.t_fc_s) && std::isfinite(s.t_ic_s)) << "stride " << i;
+    EXPECT_LT(s.t_heel_off_s, s.t_fc_s) << "stride " << i;
+    EXPECT_LT(s.t_fc_s, s.t_ic_s) << "stride " << i;
+    EXPECT_LT(s.t_ic_s, s.t_end_s) << "stride " << i;
+    EXPECT_NEAR(s.swing_time_s, s.t_ic_s - s.t_fc_s, 1e-12);
+    if (i == 0) {
+      EXPECT_TRUE(std::isnan(s.t_pre_ic_s));
+      EXPECT_TRUE(std::isnan(s.stride_time_s));
+      continue;
+    }
+    EXPECT_EQ(s.t_pre_ic_s, f.strides[i - 1].t_ic_s) << "stride " << i;
+    // The foot-flat onsets are found to a sample (5 ms), the contacts between samples.
+    EXPECT_NEAR(s.stride_time_s, s.duration_s, 0.0101) << "stride " << i;
+    EXPECT_NEAR(s.stance_time_s + s.swing_time_s, s.stride_time_s, 1e-9) << "stride " << i;
+    if (i > 1) {
+      EXPECT_NEAR(s.swing_time_s, f.strides[1].swing_time_s, 1e-3) << "stride " << i;
+      EXPECT_NEAR(s.stance_time_s, f.strides[1].stance_time_s, 1e-3) << "stride " << i;
+    }
+  }
 }
 
 TEST(BadData, NeverStillGivesTooLongStridesWithBoundedWork) {

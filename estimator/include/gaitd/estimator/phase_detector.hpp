@@ -11,6 +11,17 @@
 //        T_k = 1/W Σ_j ( |f_j - g f̄/|f̄||² / σ_a² + |ω_j|² / σ_ω² ),  still when T_k < γ.
 //    It uses only vector norms, so it does not depend on how the unit is mounted; the default
 //    for real recordings.
+//    Adaptive threshold (default): γ_k = max(γ, min(c L_s, sqrt(L_min L_max))). The
+//    statistic is summarised in blocks of 0.1 s: L_s is the lower quartile of the blocks'
+//    lowest T_k over the last `adaptive_horizon_s` (about two strides), L_min and L_max the
+//    lowest and highest T_k there. L_s is the recording's own foot-flat level: its noise
+//    floor, an accelerometer whose scale is off (|f| ≠ g adds (|f| - g)²/σ_a² to every T_k),
+//    a foot that never quite stops. Where foot-flats are quiet (c L_s ≤ γ) it is the fixed γ
+//    of Skog et al.; where they are not, the threshold follows them at c times their level,
+//    never above the geometric mean of the quietest and the busiest moment (a swing is not
+//    called still). A run of quiet blocks (every T_k below 2γ: standing) enters the levels
+//    with its first three blocks only, so that a rest does not hide the level of the walk
+//    that follows it.
 //
 // Both are streaming: push() takes one sample and returns the sample `delay()` samples
 // earlier with its label (the SHOE window is centred, so its decision needs W/2 samples of
@@ -25,6 +36,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstddef>
 #include <optional>
 #include <string>
@@ -61,8 +73,11 @@ struct ShoeDetectorSettings {
   double window_s = 0.05;         // W in seconds (rounded to an odd number of samples ≥ 3)
   double sigma_accel_mps2 = 1.0;  // σ_a: accelerometer deviation tolerated, m/s²
   double sigma_gyro_radps = 0.6;  // σ_ω: rate tolerated, rad/s (34 °/s)
-  double gamma = 1.0;             // γ: threshold on T_k
+  double gamma = 1.0;             // γ: threshold on T_k (the floor of the adaptive one)
   double gravity_mps2 = 9.81;     // g, m/s²
+  bool adaptive = true;           // adapt γ to the recording's foot-flat level (above)
+  double adaptive_horizon_s = 2.0;  // memory of the levels L_s and L_w, s
+  double adaptive_factor = 4.0;     // c: the threshold over the foot-flat floor L_s
   std::string validate() const;
 };
 
@@ -94,7 +109,7 @@ class ShoeDetector {
   LabelView push_view(const ImuSample& s) {
     slot() = s;
     LabelView v = push_slot();
-    if (v.sample != nullptr)
+    if (v.sample != nullptr && std::isnan(v.statistic))
       v.statistic = statistic_whole_window();
     return v;
   }
@@ -111,8 +126,18 @@ class ShoeDetector {
   LabelView push_slot();
   std::vector<LabelledSample> flush();
   void set_gyro_bias(const Eigen::Vector3d& b);
+  // The threshold the next label is tested against (γ, or the adaptive γ_k).
+  double threshold() const { return gamma_k_; }
 
  private:
+  // adaptive: T_k of a labelled sample into the levels; γ_k updated once a block.
+  void learn(double t) {
+    block_min_ = std::min(block_min_, t);
+    block_max_ = std::max(block_max_, t);
+    if (++block_n_ == block_len_)
+      end_block();
+  }
+  void end_block();
   void move_window_to_front();
   LabelledSample label(std::size_t centre) const;
   double statistic_whole_window() const;
@@ -143,6 +168,13 @@ class ShoeDetector {
   // bias changes, and when one is not finite (a huge sample left, say).
   Eigen::Vector3d sum_f_{0, 0, 0};
   double sum_f2_ = 0.0, sum_gt_ = 0.0;
+  // adaptive: the lowest and highest T_k of each block of block_len_ samples, for the last
+  // blocks_ blocks (a ring), and of the block being filled.
+  double gamma_k_ = 1.0;
+  std::size_t block_len_ = 1, block_n_ = 0, blocks_ = 1, block_next_ = 0, blocks_full_ = 0;
+  std::size_t quiet_run_ = 0;  // consecutive quiet blocks
+  double block_min_ = 0.0, block_max_ = 0.0;
+  std::vector<double> ring_min_, ring_max_, work_;
 };
 
 }  // namespace gaitd::est

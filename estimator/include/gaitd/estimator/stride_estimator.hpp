@@ -26,6 +26,7 @@
 #include <variant>
 #include <vector>
 
+#include "gaitd/estimator/gait_events.hpp"
 #include "gaitd/estimator/phase_detector.hpp"
 #include "gaitd/estimator/quaternion.hpp"
 #include "gaitd/estimator/types.hpp"
@@ -90,8 +91,23 @@ struct EstimatorSettings {
                                    // detector says so)
   double min_motion_s = 0.10;      // a motion shorter than this is ignored (noise)
   double min_swing_s = 0.20;       // a stride whose motion is shorter is invalid (too short)
+  // A motion that neither moves the foot min_stride_m (horizontally, between the two
+  // foot-flats) nor lifts it shuffle_max_lift_m is a shuffle, not a stride: a weight shift, a
+  // foot slid or turned on the spot. A step lifts the foot; a shuffle does not. It is
+  // integrated like any other (the trajectory goes on through it) but not reported, and
+  // counted (EstimatorCounters::shuffles). Not with cycles_per_update = 2, nor for a motion
+  // whose early estimate was announced (its stride follows, whatever its length). min_stride_m
+  // = 0: every motion is a stride.
+  double min_stride_m = 0.10;
+  double shuffle_max_lift_m = 0.015;
   double max_swing_s = 2.50;       // longer motion: dropped as invalid, re-align (bounds memory)
-  double max_sample_gap_s = 0.05;  // larger time step: time jump
+  // Packet loss: a time step longer than 1.5 nominal periods is a gap of round(dt × rate) - 1
+  // lost samples. Up to max_sample_gap_s it is bridged: integrated across with the rate and
+  // the specific force interpolated linearly over it (what the trapezoidal steps of eqs. 3
+  // and 6 do), the stride kept with the note kNoteGap and its samples_lost. A longer step is
+  // a time jump, and the stride invalid. A sensor counter gap (kCounterGap) is bridged the
+  // same way when the time step is within the bound.
+  double max_sample_gap_s = 0.15;
   bool midpoint_rate = true;       // propagate with the mean rate of the two samples
                                    // bounding each step (second order); false = the
                                    // paper's ω_k held over [t_k, t_k+1] (eq. 3 as written)
@@ -152,9 +168,12 @@ struct EstimatorCounters {
   std::uint64_t implausible = 0;  // samples with a channel beyond kMaxPlausible* (types.hpp)
   std::uint64_t time_backwards = 0;
   std::uint64_t time_jumps = 0;
+  std::uint64_t gaps_bridged = 0;  // gaps of lost samples bridged (max_sample_gap_s)
+  std::uint64_t samples_lost = 0;  // samples missing in them
   std::uint64_t missing_channel = 0;
   std::uint64_t too_long = 0;
   std::uint64_t ignored_motions = 0;        // motions shorter than min_motion_s
+  std::uint64_t shuffles = 0;               // motions shorter than min_stride_m (not strides)
   std::uint64_t bias_updates = 0;           // foot-flats that updated the gyro bias (stance_bias)
   std::uint64_t bias_rejected = 0;          // foot-flats too short or not still enough for it
   std::uint64_t gain_updates = 0;           // foot-flats that updated the accelerometer gain
@@ -331,6 +350,8 @@ class StrideEstimator {
   // Sample checks.
   bool have_prev_ = false;
   double prev_t_ = 0.0;
+  double gap_step_s_ = 0.0;  // a step longer than this (1.5 nominal periods) lost samples
+  std::uint32_t short_steps_ = 0;  // steps under half a period since the last full one
   double back_t_ = 0.0;        // the time of the last sample that went backwards, s
   bool back_pending_ = false;  // that sample was the previous one
   Eigen::Vector3d last_good_omega_{0, 0, 0};
@@ -412,6 +433,8 @@ class StrideEstimator {
   Ring<StanceEntry> recent_;  // the newest preroll_n_ + 1 foot-flat samples
   double stance_onset_t_ = 0.0;
   std::uint32_t stance_reasons_ = 0;
+  std::uint32_t stance_notes_ = 0;  // StrideNote bits and lost samples of the foot-flat
+  std::uint32_t stance_lost_ = 0;
   Quaternion heading_src_;    // the attitude whose heading the next alignment keeps
   bool zero_heading_ = true;  // the first alignment: heading zero
   // kTracked: the attitude carried by the gyro through the foot-flat (from the end of the
@@ -437,6 +460,8 @@ class StrideEstimator {
   // not carry it; it may trail seg_ until fill_xr.
   std::vector<Eigen::Vector3d> xr_;
   std::uint32_t seg_reasons_ = 0;
+  std::uint32_t seg_notes_ = 0;  // StrideNote bits and lost samples of the interval
+  std::uint32_t seg_lost_ = 0;
   std::size_t heel_off_k_ = 0;               // index in seg_ of the detected heel-off
   std::size_t still_run_ = 0;                // consecutive still labels at the end
   std::size_t motion_run_ = 0;               // consecutive moving labels (inner stance, D = 2)
@@ -445,6 +470,14 @@ class StrideEstimator {
   std::vector<std::size_t> inner_heel_off_;  // D = 2: the heel-offs that follow them
 
   bool early_done_ = false;  // the early estimate of this interval was made (early_still_s)
+  bool early_out_ = false;   // and announced (so its stride is reported, shuffle or not)
+  // Gait events: the finder's work arrays, and the last stride's IC and foot-flat onset (its
+  // t_end_s), for the next stride's t_pre_ic_s.
+  GaitEventFinder events_;
+  double last_ic_t_ = kNaN;
+  double last_end_t_ = kNaN;
+  template <class PositionAt>
+  GaitEventTimes stride_events(std::size_t from, std::size_t to, PositionAt&& p_at);
   std::vector<EarlyStride> out_early_;
 
   // Work arrays for end_interval (kept to avoid allocations per stride).

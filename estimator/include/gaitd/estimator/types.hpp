@@ -41,6 +41,8 @@ enum SampleFlag : std::uint32_t {
   kTimeJump = 1u << 6,        // gap to the previous sample longer than the allowed maximum
   kMissingChannel = 1u << 7,  // gyro without accelerometer (or the reverse) for this sample
   kImplausible = 1u << 8,     // a finite channel beyond any sensor's range (below)
+  kGap = 1u << 9,             // samples were lost before this one, and the gap is bridged
+                              // (ImuSample::lost; set by the estimator's sample check)
 };
 
 // Beyond these no foot-mounted IMU measures (the widest gyroscopes reach about 350 rad/s,
@@ -71,6 +73,7 @@ struct ImuSample {
   Eigen::Vector3d f_b{0, 0, 0};      // m/s², specific force in B (+g up at rest)
   double temp_c = 0.0;               // °C (as used for the calibration)
   std::uint32_t flags = kSampleOk;   // SampleFlag bits
+  std::uint32_t lost = 0;            // samples missing before this one (kGap)
 };
 
 // Attitude at one instant.

@@ -1,0 +1,117 @@
+#include "gaitd/estimator/gait_events.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+
+namespace gaitd::est {
+namespace {
+
+// Fractions of the swing lobe's area: below them a lobe before the swing is not the push-off,
+// and one after it is vibration, not the foot coming flat.
+constexpr double kPushOffLobe = 0.1;
+constexpr double kLandingLobe = 0.01;
+
+}  // namespace
+
+GaitEventTimes GaitEventFinder::find(double not_before, double not_after) {
+  GaitEventTimes ev;
+  const std::size_t n = t_.size();
+  if (n < 5)
+    return ev;
+  // The medio-lateral axis: the principal axis of the rate over the stride.
+  Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& w : w_)
+    c.selfadjointView<Eigen::Lower>().rankUpdate(w);
+  c = c.selfadjointView<Eigen::Lower>();
+  if (!c.allFinite() || c.trace() <= 0.0)
+    return ev;
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(c);
+  const Eigen::Vector3d u = eig.eigenvectors().col(2);  // eigenvalues in increasing order
+  wm_.resize(n);
+  for (std::size_t k = 0; k < n; ++k)
+    wm_[k] = u.dot(w_[k]);
+
+  // Lobes: runs of one sign, with their areas ∫ |ω_ml| dt and the foot's travel over them.
+  lobes_.clear();
+  std::size_t lo = 0;
+  double area = 0.0;
+  auto close = [&](std::size_t hi) {
+    const std::size_t end = std::min(hi + 1, n - 1);
+    lobes_.push_back({lo, hi, area, (p_[end] - p_[lo]).norm()});
+  };
+  for (std::size_t k = 0; k < n; ++k) {
+    const double dt = 0.5 * (t_[std::min(k + 1, n - 1)] - t_[k == 0 ? 0 : k - 1]);
+    if (k > lo && (wm_[k] >= 0.0) != (wm_[lo] >= 0.0)) {
+      close(k - 1);
+      lo = k;
+      area = 0.0;
+    }
+    area += std::abs(wm_[k]) * dt;
+  }
+  close(n - 1);
+  std::size_t swing = 0;
+  for (std::size_t i = 1; i < lobes_.size(); ++i) {
+    if (lobes_[i].travel > lobes_[swing].travel)
+      swing = i;
+  }
+  const double swing_area = lobes_[swing].area;
+  if (!(swing_area > 0.0) || !std::isfinite(swing_area))
+    return ev;
+
+  // FC: in the last lobe of the other sign before the swing with a tenth of its area.
+  for (std::size_t i = swing; i-- > 0;) {
+    if ((swing - i) % 2 == 0 || lobes_[i].area < kPushOffLobe * swing_area)
+      continue;
+    const Lobe& p = lobes_[i];
+    std::size_t k = p.lo;
+    for (std::size_t j = p.lo; j <= p.hi; ++j) {
+      if (std::abs(wm_[j]) > std::abs(wm_[k]))
+        k = j;
+    }
+    // A peak at the first sample may lie before the samples: not found.
+    if (k == 0)
+      break;
+    double t = t_[k];
+    if (k + 1 < n) {
+      // The vertex of the parabola through the three samples (uniform steps assumed; the
+      // offset is clamped to half a step either way).
+      const double a = std::abs(wm_[k - 1]), b = std::abs(wm_[k]), c2 = std::abs(wm_[k + 1]);
+      const double den = a - 2.0 * b + c2;
+      if (den < 0.0) {
+        const double off = std::clamp(0.5 * (a - c2) / den, -0.5, 0.5);
+        t += off * (off >= 0.0 ? t_[k + 1] - t_[k] : t_[k] - t_[k - 1]);
+      }
+    }
+    // Toe-off comes as the push-off rate falls: halfway from its peak to the lobe's end (the
+    // zero crossing after p.hi), where the swing's rotation begins.
+    if (p.hi + 1 < n) {
+      const double a = wm_[p.hi], b = wm_[p.hi + 1];
+      const double f = a != b ? a / (a - b) : 0.5;
+      t = 0.5 * (t + t_[p.hi] + f * (t_[p.hi + 1] - t_[p.hi]));
+    }
+    ev.t_fc_s = t;
+    break;
+  }
+  // IC: where the first lobe of the other sign after the swing that is not vibration begins;
+  // the crossing before its first sample.
+  for (std::size_t i = swing + 1; i < lobes_.size(); ++i) {
+    if ((i - swing) % 2 == 0 || lobes_[i].area < kLandingLobe * swing_area)
+      continue;
+    const std::size_t j = lobes_[i].lo;  // wm_[j - 1] and wm_[j] differ in sign
+    const double a = wm_[j - 1], b = wm_[j];
+    const double f = a != b ? a / (a - b) : 0.5;
+    ev.t_ic_s = t_[j - 1] + f * (t_[j] - t_[j - 1]);
+    break;
+  }
+  if (!(ev.t_fc_s >= not_before && ev.t_fc_s <= not_after))
+    ev.t_fc_s = kNaN;
+  if (!(ev.t_ic_s >= not_before && ev.t_ic_s <= not_after))
+    ev.t_ic_s = kNaN;
+  if (ev.t_ic_s <= ev.t_fc_s)  // both known and in the wrong order: neither is trusted
+    ev = {};
+  return ev;
+}
+
+}  // namespace gaitd::est
