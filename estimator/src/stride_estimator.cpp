@@ -321,6 +321,8 @@ void StrideEstimator::process_outside_motion(const ImuSample& sample, std::uint6
         begin_stance(candidate_.front().s, candidate_.front().index, true);
         for (std::size_t i = 1; i < candidate_.size(); ++i)
           add_to_stance(candidate_[i].s, candidate_[i].index, true);
+        last_ff_t_ = candidate_.front().s.t_s;
+        ++counters_.foot_flats;
         candidate_.clear();
         state_ = State::kStance;
       }
@@ -1076,6 +1078,8 @@ void StrideEstimator::end_interval(std::size_t onset) {
   stance_reasons_ = 0;  // they were counted in this interval
   stance_notes_ = 0;
   stance_lost_ = 0;
+  last_ff_t_ = seg_[onset].s.t_s;
+  ++counters_.foot_flats;
   seg_.clear();
   state_ = State::kStance;
 }

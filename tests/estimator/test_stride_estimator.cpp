@@ -894,6 +894,10 @@ TEST(BadData, NeverStillGivesTooLongStridesWithBoundedWork) {
   }
   ASSERT_EQ(strides.size(), 1u);  // it never aligns again without a foot-flat
   EXPECT_EQ(stride_reason_string(strides[0].reasons), "too_long");
+  // What a caller reads to say so: one foot-flat, at the start, 22 s ago.
+  EXPECT_EQ(est.counters().foot_flats, 1u);
+  EXPECT_EQ(est.last_foot_flat_t_s(), 0.0);
+  EXPECT_NEAR(est.last_sample_t_s(), 22.0 - 1.0 / 200.0, 1e-9);
   EXPECT_NEAR(strides[0].swing_s, 2.0, 0.1);
   EXPECT_EQ(est.counters().too_long, 1u);
   EXPECT_FALSE(est.aligned());

@@ -174,6 +174,7 @@ struct EstimatorCounters {
   std::uint64_t too_long = 0;
   std::uint64_t ignored_motions = 0;        // motions shorter than min_motion_s
   std::uint64_t shuffles = 0;               // motions shorter than min_stride_m (not strides)
+  std::uint64_t foot_flats = 0;             // foot-flats found (the first, and each interval's end)
   std::uint64_t bias_updates = 0;           // foot-flats that updated the gyro bias (stance_bias)
   std::uint64_t bias_rejected = 0;          // foot-flats too short or not still enough for it
   std::uint64_t gain_updates = 0;           // foot-flats that updated the accelerometer gain
@@ -265,6 +266,11 @@ class StrideEstimator {
   bool live_attitude_known() const { return live_.known; }
   double live_attitude_t_s() const { return live_.t_s; }
   bool aligned() const { return state_ != State::kWaitStill; }
+  // The onset of the newest foot-flat, s (NaN before the first), and the time of the newest
+  // sample checked, s (NaN before the first): a caller tells "walking, but no foot-flat
+  // found for a long time" from them (the detector cannot see this unit's foot-flats).
+  double last_foot_flat_t_s() const { return last_ff_t_; }
+  double last_sample_t_s() const { return have_prev_ ? prev_t_ : kNaN; }
 
   // The gyro bias subtracted from the rate (stance_bias), in B, rad/s; zero until a
   // foot-flat has given an estimate.
@@ -475,6 +481,7 @@ class StrideEstimator {
   // t_end_s), for the next stride's t_pre_ic_s.
   GaitEventFinder events_;
   double last_ic_t_ = kNaN;
+  double last_ff_t_ = kNaN;  // onset of the newest foot-flat, s
   double last_end_t_ = kNaN;
   template <class PositionAt>
   GaitEventTimes stride_events(std::size_t from, std::size_t to, PositionAt&& p_at);
