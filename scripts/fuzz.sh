@@ -22,7 +22,7 @@ set -euo pipefail
 
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 seconds=10
-targets="native_can,dbc,can_signal_decoder,native_uart,xbus,candump,csv,client_protocol,config,calibration"
+targets="native_can,dbc,can_signal_decoder,native_uart,xbus,candump,csv,lab_export,client_protocol,config,calibration"
 out=""
 build=1
 update=0
