@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <cstdlib>
 
+#include "gaitd/proto/errors.hpp"
+
 namespace gaitd::offline {
 namespace {
 
@@ -53,7 +55,8 @@ const CLI::Validator kTemperature =
 
 constexpr const char* kDescription =
     "gaitd-offline: stride length and foot orientation from a recorded foot-mounted IMU\n"
-    "(CSV or a candump log of CAN frames, docs/offline-csv.md), or from the simulated walk\n"
+    "(gaitd's CSV, an Xsens MT Manager, x-io or gaitmap export, any CSV through --columns,\n"
+    "or a candump log of CAN frames; docs/offline-csv.md), or from the simulated walk\n"
     "of Sabatini (2005).\n"
     "Strap-down quaternion integration per stride with SLERP drift correction; one JSON\n"
     "object per stride on --strides, a summary line on stderr.";
@@ -62,13 +65,17 @@ constexpr const char* kFooter =
     "Examples:\n"
     "  gaitd-offline --input walk.csv --gyro-unit deg/s --accel-unit g\n"
     "  gaitd-offline --input walk.csv --calibration imu42.json --trajectory traj.csv\n"
+    "  gaitd-offline --input 1-1_lf.txt                       (Xsens export, auto-detected)\n"
+    "  gaitd-offline --input imu_sample.csv --sensor left_sensor --rate 204.8   (gaitmap)\n"
+    "  gaitd-offline --input log.csv --columns \"time=t_ms:ms,gyro_x=GX:deg/s,gyro_y=GY:deg/s,\n"
+    "      gyro_z=GZ:deg/s,acc_x=AX:g,acc_y=AY:g,acc_z=AZ:g\"\n"
     "  gaitd-offline --candump walk.log --node 1 --calibration cal-right_foot.json\n"
     "  gaitd-offline --candump x.log --mapping proto/can/xsens-mti600.toml\n"
     "  gaitd-offline --simulate --sim-quality high --sim-temp 35 --sim-calibration-temps 25\n"
     "Exit status: 0 success, 2 a problem with the command line, a configuration file or\n"
     "the input (one line on stderr names the file and line), 1 an internal error.";
 
-constexpr const char* kInput = "Input (a CSV recording or a candump log)";
+constexpr const char* kInput = "Input (a recording: CSV, a lab's export, or a candump log)";
 constexpr const char* kOutput = "Output";
 constexpr const char* kEstimator = "Estimator";
 constexpr const char* kSim = "Simulation (--simulate)";
@@ -91,9 +98,12 @@ class Parser {
   // Cross-option checks and conversions after a successful parse; throws UsageError.
   void finish() {
     check_mode();
+    check_format();
     check_outputs();
-    o_.gyro_raw_per_radps = o_.gyro_unit == "deg/s" ? 180.0 / kPi : 1.0;
-    o_.accel_raw_per_mps2 = o_.accel_unit == "g" ? 1.0 / o_.settings.gravity_mps2 : 1.0;
+    o_.gyro_unit_given = given("--gyro-unit");
+    o_.accel_unit_given = given("--accel-unit");
+    o_.gyro_raw_per_radps = gyro_raw_per_radps(o_.gyro_unit);
+    o_.accel_raw_per_mps2 = accel_raw_per_mps2(o_.accel_unit, o_.settings.gravity_mps2);
     o_.settings.detector =
         detector_ == "gyro" ? est::DetectorKind::kGyro : est::DetectorKind::kShoe;
     o_.settings.end_reference = end_reference_ == "start" ? est::EndReference::kStartAttitude
@@ -161,6 +171,35 @@ class Parser {
     }
   }
 
+  // --format, --sensor and --columns: how --input is read.
+  void check_format() {
+    for (const char* name : {"--format", "--sensor", "--columns"}) {
+      if (given(name) && !given("--input"))
+        throw UsageError(std::string(name) + " needs --input (a recording to read)");
+    }
+    o_.format = *proto::parse_format_name(format_name_);  // checked by IsMember
+    using proto::RecordingFormat;
+    if (given("--columns")) {
+      if (o_.format != RecordingFormat::kAuto && o_.format != RecordingFormat::kColumns) {
+        throw UsageError("--columns cannot be used with --format " + format_name_ +
+                         ": it maps the columns of any CSV (--format columns)");
+      }
+      o_.format = RecordingFormat::kColumns;
+      try {
+        o_.columns = proto::parse_column_spec(columns_text_);
+      } catch (const proto::ConfigError& e) {
+        throw UsageError(e.what());
+      }
+    } else if (o_.format == RecordingFormat::kColumns) {
+      throw UsageError("--format columns needs --columns SPEC (see docs/offline-csv.md)");
+    }
+    if (given("--sensor") && o_.format != RecordingFormat::kAuto &&
+        o_.format != RecordingFormat::kGaitmap) {
+      throw UsageError("--sensor picks the sensor of a gaitmap file; not with --format " +
+                       format_name_);
+    }
+  }
+
   // --candump needs a decoder: --node (counts, so a calibration) or --mapping.
   void check_candump(bool can) {
     const bool node = given("--node");
@@ -194,8 +233,35 @@ class Parser {
 
   void add_input() {
     app_.add_option("-i,--input", o_.input,
-                    "CSV recording to read, or - for stdin (format: docs/offline-csv.md)")
+                    "Recording to read, or - for stdin: gaitd's CSV or a lab's export (see "
+                    "--format; docs/offline-csv.md)")
         ->type_name("FILE")
+        ->group(kInput);
+    app_.add_option("--format", format_name_,
+                    "Format of --input [default: auto]. auto: told from the first lines: a "
+                    "header row \"sensor,...\" over \"axis,...\" is gaitmap; a '//' or "
+                    "'Acquisition frequency:' preamble, or a PacketCounter, SampleTimeFine or "
+                    "Gyr_X column, xsens; a comma-separated header with gyro_x or time_s, gaitd; "
+                    "a column 'Time (s)' or 'Gyroscope X (...)', xio; anything else is read as "
+                    "gaitd. gaitd = time_s,gyro_x,...,acc_z[,temp_c]; xsens = MT Manager text "
+                    "export (rad/s, m/s2; time from SampleTimeFine, else PacketCounter / rate); "
+                    "xio = x-io CSV (units from the header); gaitmap = two header rows, "
+                    "deg/s and m/s2, needs --rate; columns = any CSV through --columns")
+        ->check(quiet(CLI::IsMember({"auto", "gaitd", "xsens", "xio", "gaitmap", "columns"})))
+        ->type_name("auto|gaitd|xsens|xio|gaitmap|columns")
+        ->group(kInput);
+    app_.add_option("--sensor", o_.sensor,
+                    "gaitmap: the sensor to read, by its name in the first header row (e.g. "
+                    "left_sensor); needed when the file holds several")
+        ->type_name("NAME")
+        ->group(kInput);
+    app_.add_option("--columns", columns_text_,
+                    "Read any CSV: KEY=NAME[:UNIT] entries, comma-separated, mapping header names "
+                    "onto gyro_x, gyro_y, gyro_z (deg/s|rad/s), acc_x, acc_y, acc_z (m/s2|g), "
+                    "time (s|ms|us|ns, or count|count16|count32: a counter at --rate) and "
+                    "temp_c (degC); gyro_* and acc_* needed; without time, --rate. E.g. "
+                    "\"time=t_ms:ms,gyro_x=GyrX:deg/s,...,acc_z=AccZ:g\". Sets --format columns")
+        ->type_name("SPEC")
         ->group(kInput);
     app_.add_option("--candump", o_.candump,
                     "candump -L log of CAN frames to read instead of --input (proto/candump-log.md;"
@@ -214,19 +280,26 @@ class Parser {
         ->type_name("FILE.toml")
         ->group(kInput);
     app_.add_option("--gyro-unit", o_.gyro_unit,
-                    "Unit of the gyro_* columns [default: deg/s]. Not with --calibration")
+                    "Unit of the gyro_* columns [default: deg/s]; for the other formats it "
+                    "overrides the file's (xsens rad/s, gaitmap deg/s, xio and --columns as they "
+                    "say). Not with --calibration")
         ->check(quiet(CLI::IsMember({"deg/s", "rad/s"})))
         ->type_name("deg/s|rad/s")
         ->group(kInput);
     app_.add_option("--accel-unit", o_.accel_unit,
-                    "Unit of the acc_* columns [default: m/s2]; g is taken as --gravity. "
-                    "Not with --calibration")
+                    "Unit of the acc_* columns [default: m/s2]; g is taken as --gravity. For "
+                    "the other formats it overrides the file's (xsens and gaitmap m/s2, xio and "
+                    "--columns as they say). Not with --calibration")
         ->check(quiet(CLI::IsMember({"m/s2", "g"})))
         ->type_name("m/s2|g")
         ->group(kInput);
     app_.add_option("--rate", o_.rate_hz,
-                    "Sample rate, Hz: sample k is at k/HZ s and the time_s column is not needed. "
-                    "Default: time from the time_s column, nominal rate = 1/median time step. "
+                    "Sample rate, Hz: sample k is at k/HZ s and the time column is not needed "
+                    "(time_s; xio's, and --columns' in s). Default: time from the time column, "
+                    "nominal rate = 1/median time step. "
+                    "xsens: the rate of PacketCounter (default: the preamble's; SampleTimeFine, "
+                    "when present, still gives the time); gaitmap (needed; its data is 204.8 "
+                    "Hz) and --columns counters: time = index or count / HZ. "
                     "--candump: the nominal rate only (times come from the decoder); default: "
                     "the rate the node's status frames or the mapping state, else 1/median "
                     "time step")
@@ -475,9 +548,20 @@ class Parser {
   bool no_rest_bias_ = false;
   bool shoe_fixed_ = false;
   std::string stance_alignment_ = "tracked";
+  // The input options converted by finish().
+  std::string format_name_ = "auto";
+  std::string columns_text_;
 };
 
 }  // namespace
+
+double gyro_raw_per_radps(std::string_view unit) {
+  return unit == "deg/s" ? 180.0 / kPi : 1.0;
+}
+
+double accel_raw_per_mps2(std::string_view unit, double gravity_mps2) {
+  return unit == "g" ? 1.0 / gravity_mps2 : 1.0;
+}
 
 std::optional<OfflineOptions> parse_command_line(int argc, const char* const* argv,
                                                  std::ostream& out, std::ostream& err,

@@ -6,10 +6,13 @@
 #include <ostream>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "gaitd/estimator/simulation.hpp"
 #include "gaitd/estimator/stride_estimator.hpp"
+#include "gaitd/proto/column_spec.hpp"
+#include "gaitd/proto/recording_format.hpp"
 
 namespace gaitd::offline {
 
@@ -50,7 +53,18 @@ struct OfflineOptions {
   std::string early;                // early estimates (JSON lines); empty = not written
   est::EstimatorSettings settings;  // rate_hz is filled in later
   SimulationOptions sim;
+  // How --input is read (docs/offline-csv.md): --format, --sensor (gaitmap), --columns.
+  proto::RecordingFormat format = proto::RecordingFormat::kAuto;
+  std::string sensor;
+  proto::ColumnSpec columns;
+  bool gyro_unit_given = false;   // --gyro-unit given: it overrides a lab export's own unit
+  bool accel_unit_given = false;  // --accel-unit given: likewise
 };
+
+// Raw units per SI unit for the words of --gyro-unit ("deg/s", "rad/s") and --accel-unit
+// ("m/s2", "g"; 1 g = gravity_mps2).
+double gyro_raw_per_radps(std::string_view unit);
+double accel_raw_per_mps2(std::string_view unit, double gravity_mps2);
 
 // Parses the command line. Returns the options to run with, or nothing when the program
 // should exit with *exit_code: 0 after --help, 2 after a usage error (message printed on err

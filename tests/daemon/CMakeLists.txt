@@ -44,6 +44,7 @@ add_dependencies(test_sim_can_mappings gaitd-sim)
 target_compile_definitions(test_sim_can_mappings PRIVATE GAITD_SIM_EXE="$<TARGET_FILE:gaitd-sim>")
 
 # The daemon's parts, each in a fragment of its own.
+include(${CMAKE_CURRENT_SOURCE_DIR}/offline_formats.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/study.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/config.cmake OPTIONAL)
 include(${CMAKE_CURRENT_SOURCE_DIR}/store.cmake OPTIONAL)
