@@ -806,6 +806,7 @@ Json device(const DeviceInfo& info) {
   j["temp_out_of_range"] = info.temp_out_of_range_now;
   put_string(j, "cal_warning", info.cal_warning);
   j["aligned"] = info.aligned;
+  put_string(j, "notice", info.notice);
   put_counters(j, info.counters, false);
   return j;
 }
@@ -838,6 +839,7 @@ Json status(const StatusInfo& info) {
     put_range(e, "cal_gyro_range_dps", d.cal_gyro_range_dps);
     put_range(e, "cal_accel_range_g", d.cal_accel_range_g);
     put_string(e, "cal_warning", d.cal_warning);
+    put_string(e, "notice", d.notice);
     list.push_back(std::move(e));
   }
   Json j;

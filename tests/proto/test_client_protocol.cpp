@@ -833,6 +833,29 @@ TEST(ClientEncode, DeviceCalibrationFields) {
   EXPECT_EQ(plain["cal_points"], 1);
 }
 
+// Protocol 1.5: the notice, in DEVICE right after "aligned" and in STATUS, left out when none.
+TEST(ClientEncode, DeviceNotice) {
+  DeviceInfo d = a_device();
+  EXPECT_FALSE(reparse(device(d)).contains("notice"));
+  StatusInfo s;
+  s.devices = {d};
+  EXPECT_FALSE(reparse(status(s))["devices"][0].contains("notice"));
+
+  d.notice = "no foot-flat found for 10 s of motion: strides cannot be measured";
+  const Json j = device(d);
+  EXPECT_EQ(reparse(j)["notice"], d.notice);
+  std::vector<std::string> keys;
+  for (const auto& [k, v] : j.items())
+    keys.push_back(k);
+  const auto at = [&](const char* k) {
+    return std::find(keys.begin(), keys.end(), k) - keys.begin();
+  };
+  EXPECT_EQ(at("notice"), at("aligned") + 1);
+  s.devices = {d};
+  EXPECT_EQ(reparse(status(s))["devices"][0]["notice"], d.notice);
+  EXPECT_FALSE(has_null(reparse(j)));
+}
+
 TEST(ClientEncode, CalibrationWarningWords) {
   DeviceInfo d = a_device();
   d.cal_min_c = -5.5;

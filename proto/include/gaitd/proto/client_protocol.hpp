@@ -29,7 +29,8 @@ inline constexpr int kProtoMajor = 1;
 // 1.1: DROPPED "att"; idle clients closed. 1.2: DEVICE and STATUS "cal_source", "cal_warning"
 // (and DEVICE "cal_points", the calibration file's ranges; STATUS "calibration"). 1.3: EARLY,
 // WATCH "early". 1.4: STATUS "implausible". 1.5: STRIDE and EARLY "samples_lost", "notes" and
-// the gait events (t_pre_ic_s, t_fc_s, t_ic_s, stride_time_s, stance_time_s, swing_time_s).
+// the gait events (t_pre_ic_s, t_fc_s, t_ic_s, stride_time_s, stance_time_s, swing_time_s);
+// DEVICE and STATUS "notice".
 inline constexpr int kProtoMinor = 5;
 inline constexpr std::size_t kMaxRequestBytes = 4096;  // one request line, without "\n"
 inline constexpr std::uint64_t kDefaultStridesLimit = 100;
@@ -155,6 +156,9 @@ struct DeviceInfo {
   // While the calibration flags the samples (1.2): calibration_warning(*this); "" = none.
   std::string cal_warning;
   bool aligned = false;
+  // (1.5) What keeps the sensor's strides from being measured, in words (today: no foot-flat
+  // found for a long time while the unit moves); "" = none, left out.
+  std::string notice;
   DeviceCounters counters;
 };
 
