@@ -339,6 +339,8 @@ std::string device_line(const Json& d) {
     out += " - " + str(d, "detail");
   if (d.contains("cal_warning"))
     out += " - WARNING: " + str(d, "cal_warning");
+  if (d.contains("notice"))
+    out += " - NOTICE: " + str(d, "notice");
   return out + "\n";
 }
 
@@ -376,8 +378,11 @@ std::string dropped_text(const Json& d) {
 
 std::string devices_table(const Json& reply) {
   std::vector<std::vector<std::string>> rows;
+  std::string notices;  // each sensor's notice (protocol 1.5), below the table
   if (reply.contains("devices") && reply["devices"].is_array())
-    for (const Json& d : reply["devices"])
+    for (const Json& d : reply["devices"]) {
+      if (d.contains("notice"))
+        notices += str(d, "device") + ": NOTICE: " + str(d, "notice") + "\n";
       rows.push_back({str(d, "device"), str(d, "state"),
                       str(d, "transport", "-") + ":" + str(d, "path", "-"),
                       fixed(num(d, "rate"), 1), temp_cell(d, "temp_out_of_range"), cal_range(d),
@@ -386,11 +391,14 @@ std::string devices_table(const Json& reply) {
                       std::to_string(count(d, "decode_errors") + count(d, "drops") +
                                      count(d, "bus_errors") + count(d, "counter_gaps")),
                       str(d, "driver") + (d.contains("detail") ? " - " + str(d, "detail") : "")});
+    }
   if (rows.empty())
     return "no devices configured\n";
   return table({"DEVICE", "STATE", "LINK", "RATE_HZ", "TEMP_C", "CAL_C", "ALIGNED", "SAMPLES",
                 "STRIDES", "INVALID", "ERRORS", "DRIVER"},
-               rows, {false, false, false, true, true, true, false, true, true, true, true, false});
+               rows,
+               {false, false, false, true, true, true, false, true, true, true, true, false}) +
+         (notices.empty() ? "" : "\n" + notices);
 }
 
 std::string status_text(const Json& s, const FormatOptions& opt) {
@@ -407,7 +415,8 @@ std::string status_text(const Json& s, const FormatOptions& opt) {
       "saturated",         "non_finite",   "implausible",     "time_backwards", "time_jumps",
       "temp_out_of_range", "temp_unknown", "missing_channel", "too_long",       "ignored_motions"};
   std::vector<std::vector<std::string>> rows;
-  std::string cal_lines;  // each sensor's calibration, and its warning (protocol 1.2)
+  // Each sensor's calibration, its warning (protocol 1.2) and its notice (1.5).
+  std::string cal_lines;
   if (s.contains("devices") && s["devices"].is_array())
     for (const Json& d : s["devices"]) {
       if (const std::string cal = cal_text(d); !cal.empty())
@@ -417,6 +426,8 @@ std::string status_text(const Json& s, const FormatOptions& opt) {
                      integer(d, "temp_out_of_range") + " samples out of range, " +
                      integer(d, "temp_unknown") + " without temperature)\n";
       }
+      if (d.contains("notice"))
+        cal_lines += str(d, "device") + ": NOTICE: " + str(d, "notice") + "\n";
       std::string issues;
       for (const char* k : kIssues)
         if (const std::uint64_t n = count(d, k); n > 0)

@@ -246,6 +246,30 @@ TEST(GaitctlFormat, DevicesAndStatus) {
   EXPECT_NE(st.find("15.0..35.0"), std::string::npos) << st;
 }
 
+// Protocol 1.5: a sensor's notice, on its DEVICE line, below the devices table and in status.
+TEST(GaitctlFormat, Notice) {
+  client::DeviceInfo d = a_device();
+  d.notice = "no foot-flat found for 10 s of motion: strides cannot be measured";
+  EXPECT_EQ(device_line(client::device(d)),
+            "DEVICE left_foot: streaming (can can0, native CAN v1 node 0, 200.0 Hz, 24.6 C) - "
+            "NOTICE: no foot-flat found for 10 s of motion: strides cannot be measured\n");
+  client::DeviceInfo right = a_device();
+  right.name = "right_foot";
+  const std::string t = devices_table(client::devices({d, right}));
+  const std::string below =
+      "\n\nleft_foot: NOTICE: no foot-flat found for 10 s of motion: strides cannot be measured\n";
+  ASSERT_GE(t.size(), below.size());
+  EXPECT_EQ(t.substr(t.size() - below.size()), below) << t;
+  EXPECT_EQ(t.find("NOTICE"), t.rfind("NOTICE")) << t;
+  EXPECT_EQ(devices_table(client::devices({right})).find("NOTICE"), std::string::npos);
+  client::StatusInfo s;
+  s.devices = {right, d};
+  const std::string st = status_text(client::status(s), kUtc);
+  EXPECT_NE(st.find("\nleft_foot: NOTICE: no foot-flat found for 10 s of motion"),
+            std::string::npos)
+      << st;
+}
+
 TEST(GaitctlFormat, StridesAndPoll) {
   client::StridesReq q;
   q.since = 1233;
