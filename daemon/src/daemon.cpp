@@ -12,6 +12,7 @@
 #include <stdexcept>
 #include <thread>
 
+#include "foot_flat_notice.hpp"
 #include "gaitd/drivers/can_source.hpp"
 #include "gaitd/drivers/sim_source.hpp"
 #include "gaitd/proto/calibration_file.hpp"
@@ -44,9 +45,10 @@ std::string log_safe(std::string_view text) {
 
 constexpr auto kTick = std::chrono::milliseconds(100);  // state checks, flushes
 constexpr auto kStatusEvery = std::chrono::seconds(5);  // systemd STATUS= lines
-// DEVICE for a calibration warning that starts or ends at most this often per sensor (a
-// temperature right at a table's end may cross it back and forth); tick() sends the last one.
-constexpr auto kCalWarningEvery = std::chrono::seconds(1);
+// DEVICE for a calibration warning or a notice that starts or ends at most this often per
+// sensor (a temperature right at a table's end may cross it back and forth); tick() sends the
+// last one.
+constexpr auto kWarningsEvery = std::chrono::seconds(1);
 
 // Why the calibration flags a sensor's samples (the state behind DEVICE "cal_warning").
 enum class CalWarning { kNone, kBelow, kAbove, kUnknown };
@@ -76,7 +78,15 @@ struct Daemon::Sensor {
   bool temp_unknown_now = false;
   CalWarning cal_warning = CalWarning::kNone;       // of the last sample
   CalWarning cal_warning_sent = CalWarning::kNone;  // in the last DEVICE sent to watchers
-  Clock::time_point cal_warning_sent_at{};
+  // The notice "no foot-flat found" (foot_flat_notice.hpp, track_foot_flats()): the sample
+  // time in motion without a foot-flat so far, s; the time of the sample before, s; the notice
+  // on; on in the last DEVICE sent to watchers; when it last ended, how long it had lasted, s.
+  double no_foot_flat_s = 0.0;
+  double no_foot_flat_prev_t = std::nan("");
+  bool no_foot_flat = false;
+  bool no_foot_flat_sent = false;
+  double no_foot_flat_lasted_s = 0.0;
+  Clock::time_point warnings_sent_at{};      // the last DEVICE sent with either of them changed
   std::optional<std::string> latest_stride;  // the JSON object, for ?POLL
   std::unique_ptr<Recorder> recorder;
 
@@ -579,7 +589,7 @@ void Daemon::on_sample(Sensor& s, const est::RawSample& raw) {
     s.cal_warning = s.temp_unknown_now ? CalWarning::kUnknown : CalWarning::kNone;
   }
   if (s.cal_warning != s.cal_warning_sent)
-    send_cal_warning(s, s.last_sample);
+    send_warnings(s, s.last_sample);
   if (!s.cfg.mounting.isIdentity()) {
     cal.omega_b = s.cfg.mounting * cal.omega_b;
     cal.f_b = s.cfg.mounting * cal.f_b;
@@ -589,10 +599,36 @@ void Daemon::on_sample(Sensor& s, const est::RawSample& raw) {
     on_early(s, e);
   for (const est::StrideResult& r : out.strides)
     on_stride(s, r);
+  track_foot_flats(s);
   if (attitude_watchers_ > 0)
     send_attitude(s);
   if (s.state != client::DeviceState::kStreaming)
     update_state(s, s.last_sample);
+}
+
+// The notice "no foot-flat found for 10 s of motion" (foot_flat_notice.hpp), per sample: the
+// sample time the estimator spends not aligned is counted, each step up to max_sample_gap_s (a
+// pause of the samples or a jump of the sensor's clock is not motion), from the first sample,
+// or from the heel-off of a too_long motion (on_stride); a foot-flat (aligned again) ends it. A
+// unit lying still is aligned: nothing is counted.
+void Daemon::track_foot_flats(Sensor& s) {
+  const double t = s.estimator.last_sample_t_s();
+  if (s.estimator.aligned()) {
+    if (s.no_foot_flat) {
+      s.no_foot_flat = false;
+      s.no_foot_flat_lasted_s = s.no_foot_flat_s;
+    }
+    s.no_foot_flat_s = 0.0;
+  } else if (std::isfinite(t) && std::isfinite(s.no_foot_flat_prev_t)) {
+    s.no_foot_flat_s +=
+        std::clamp(t - s.no_foot_flat_prev_t, 0.0, s.estimator.settings().max_sample_gap_s);
+    if (s.no_foot_flat_s >= foot_flat::kNoticeAfterS)
+      s.no_foot_flat = true;
+  }
+  if (std::isfinite(t))
+    s.no_foot_flat_prev_t = t;
+  if (s.no_foot_flat != s.no_foot_flat_sent)
+    send_warnings(s, s.last_sample);
 }
 
 // The early estimate of the stride that will take s.next_index, to watchers that want it.
@@ -627,6 +663,9 @@ std::function<bool(ClientServer::ClientId)> Daemon::watching(const std::string& 
 // Persist, then announce: a client never sees a stride that a crash could lose. The commit
 // (an fsync) happens on the writer's thread; the stride is announced when it is done.
 void Daemon::on_stride(Sensor& s, const est::StrideResult& r) {
+  // The motion without a foot-flat began at its heel-off (track_foot_flats() goes on from there).
+  if ((r.reasons & est::kTooLong) != 0 && std::isfinite(r.swing_s))
+    s.no_foot_flat_s = r.swing_s;
   client::StrideRecord rec;
   rec.device = s.cfg.name;
   rec.index = s.next_index;
@@ -787,7 +826,15 @@ void Daemon::update_state(Sensor& s, Clock::time_point now, bool detail_changed)
       spdlog::warn("{}: {}", s.cfg.name, d.cal_warning);
   }
   s.cal_warning_sent = s.cal_warning;
-  s.cal_warning_sent_at = now;
+  if (s.no_foot_flat != s.no_foot_flat_sent) {
+    if (s.no_foot_flat)
+      spdlog::warn("{}: {}", s.cfg.name, foot_flat::device_notice());
+    else
+      spdlog::info("{}: a foot-flat found again, after {} of motion without one", s.cfg.name,
+                   foot_flat::seconds(s.no_foot_flat_lasted_s));
+  }
+  s.no_foot_flat_sent = s.no_foot_flat;
+  s.warnings_sent_at = now;
   const std::string text = client::line(client::device(device_info(s)));
   server_->broadcast(text, Priority::kStream, [this](ClientServer::ClientId id) {
     auto it = clients_.find(id);
@@ -795,11 +842,10 @@ void Daemon::update_state(Sensor& s, Clock::time_point now, bool detail_changed)
   });
 }
 
-// A calibration warning started or ended: DEVICE to the watchers, at most every
-// kCalWarningEvery (tick() retries, so the last state is always sent).
-void Daemon::send_cal_warning(Sensor& s, Clock::time_point now) {
-  if (s.cal_warning_sent_at != Clock::time_point{} &&
-      now - s.cal_warning_sent_at < kCalWarningEvery)
+// A calibration warning or the notice started or ended: DEVICE to the watchers, at most every
+// kWarningsEvery (tick() retries, so the last state is always sent).
+void Daemon::send_warnings(Sensor& s, Clock::time_point now) {
+  if (s.warnings_sent_at != Clock::time_point{} && now - s.warnings_sent_at < kWarningsEvery)
     return;
   update_state(s, now, true);
 }
@@ -808,8 +854,8 @@ void Daemon::tick() {
   const auto now = Clock::now();
   for (auto& s : sensors_) {
     update_state(*s, now);
-    if (s->cal_warning != s->cal_warning_sent)
-      send_cal_warning(*s, now);
+    if (s->cal_warning != s->cal_warning_sent || s->no_foot_flat != s->no_foot_flat_sent)
+      send_warnings(*s, now);
     if (s->recorder)
       s->recorder->flush();
   }
@@ -922,6 +968,8 @@ client::DeviceInfo Daemon::device_info(const Sensor& s) const {
   d.temp_unknown_now = s.temp_unknown_now;
   d.cal_warning = client::calibration_warning(d);
   d.aligned = s.estimator.aligned();
+  if (s.no_foot_flat)
+    d.notice = foot_flat::device_notice();
   const drivers::SourceCounters sc =
       source_of(s) != nullptr ? source_of(s)->counters() : drivers::SourceCounters{};
   const est::EstimatorCounters& ec = s.estimator.counters();

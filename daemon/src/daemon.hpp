@@ -89,8 +89,11 @@ class Daemon {
   // Pushes DEVICE to watchers when the state changes, or when detail_changed.
   void update_state(Sensor& s, std::chrono::steady_clock::time_point now,
                     bool detail_changed = false);
-  // Pushes DEVICE when the sensor's calibration warning started or ended (rate-limited).
-  void send_cal_warning(Sensor& s, std::chrono::steady_clock::time_point now);
+  // Pushes DEVICE when the sensor's calibration warning or its notice started or ended
+  // (rate-limited).
+  void send_warnings(Sensor& s, std::chrono::steady_clock::time_point now);
+  // Per sample: the notice "no foot-flat found" (foot_flat_notice.hpp) starts or ends.
+  void track_foot_flats(Sensor& s);
   void wait_signal();
   void arm_test_fault_hooks();
   void wait_test_stall();

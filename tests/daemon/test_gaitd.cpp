@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <map>
@@ -780,6 +781,115 @@ TEST(Gaitd, MountingTurnsTheUnitIntoTheFootFrame) {
   }
   // Without the mounting the attitude is the unit's, turned by tens of degrees.
   EXPECT_GT(uncorrected_diff, 30.0);
+}
+
+// A unit at 200 Hz (rad/s, m/s²): still for still_s, then turning at 3 rad/s about its Y axis
+// for spin_s (the foot-flat detector sees motion all along: no foot-flat), then still_after_s
+// still again.
+std::string spinning_csv(double still_s, double spin_s, double still_after_s) {
+  std::ostringstream o;
+  o << "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n";
+  const int n = static_cast<int>(std::lround((still_s + spin_s + still_after_s) * 200.0));
+  for (int k = 0; k < n; ++k) {
+    const double t = k / 200.0;
+    const bool spin = t >= still_s && t < still_s + spin_s;
+    o << t << ",0," << (spin ? 3 : 0) << ",0,0,0,9.81\n";
+  }
+  return o.str();
+}
+
+// Issue 26: a unit that moves and shows no foot-flat for 10 s of its samples gets a notice in
+// words, in DEVICE (pushed to watchers when it starts and when it ends, and in ?DEVICES),
+// STATUS and gaitctl devices, and in the log once when it starts and once when it ends. A unit
+// lying still never does. Three replays at 4x: "spinning" turns from its first sample for
+// 14 s; "recovers" lies still for 8 s, turns for 12 s (a too_long motion, then nothing) and lies
+// still again for 4 s; "still" lies still for 24 s.
+TEST(Gaitd, SaysSoWhenAUnitThatMovesShowsNoFootFlat) {
+  TempDir dir;
+  write_file(dir / "spinning.csv", spinning_csv(0, 14, 0));
+  write_file(dir / "recovers.csv", spinning_csv(8, 12, 4));
+  write_file(dir / "still.csv", spinning_csv(24, 0, 0));
+  auto replay = [&](const std::string& name) {
+    return "[[sensor]]\nname = \"" + name + "\"\ntransport = \"replay\"\nfile = \"" +
+           dir / (name + ".csv") + "\"\nspeed = 4\ngyro_unit = \"rad/s\"\n\n";
+  };
+  GaitdChild g(dir,
+               daemon_section(dir) + replay("spinning") + replay("recovers") + replay("still"));
+  const std::string notice =
+      "no foot-flat found for 10 s of motion: the detector cannot see this unit's foot-flats "
+      "(see docs/estimator.md, 'The adaptive foot-flat threshold'); strides cannot be measured";
+
+  // Every DEVICE the watcher gets, per sensor: with the notice or without, in order, until all
+  // three replays ended.
+  Client w(dir / "gaitd.sock");
+  w.send("?WATCH={\"enable\":true,\"strides\":false,\"early\":false};\n");
+  std::map<std::string, std::vector<bool>> seen;
+  auto devs = w.next("DEVICES");
+  ASSERT_TRUE(devs) << g.log();
+  for (const Json& d : (*devs)["devices"])
+    seen[d["device"].get<std::string>()].push_back(d.contains("notice"));
+  std::set<std::string> ended;
+  while (ended.size() < 3) {
+    auto d = w.next("DEVICE", 20s);
+    ASSERT_TRUE(d) << g.log();
+    seen[(*d)["device"].get<std::string>()].push_back(d->contains("notice"));
+    if (d->contains("notice")) {
+      EXPECT_EQ((*d)["notice"], notice);
+    }
+    if ((*d)["state"] == "ended")
+      ended.insert((*d)["device"].get<std::string>());
+  }
+  // "spinning": the notice came and stayed, to the end of the replay.
+  ASSERT_FALSE(seen["spinning"].empty());
+  EXPECT_TRUE(seen["spinning"].back()) << g.log();
+  // "recovers": it came (10 s after the heel-off of the too_long motion) and went.
+  const auto& r = seen["recovers"];
+  const auto on = std::find(r.begin(), r.end(), true);
+  ASSERT_NE(on, r.end()) << g.log();
+  EXPECT_NE(std::find(on, r.end(), false), r.end()) << g.log();
+  EXPECT_FALSE(r.back());
+  // "still": never.
+  EXPECT_EQ(std::count(seen["still"].begin(), seen["still"].end(), true), 0) << g.log();
+
+  w.send("?DEVICES;\n");
+  devs = w.next("DEVICES");
+  ASSERT_TRUE(devs);
+  std::map<std::string, Json> dev;
+  for (const Json& d : (*devs)["devices"])
+    dev[d["device"].get<std::string>()] = d;
+  EXPECT_EQ(dev["spinning"]["notice"], notice) << dev["spinning"].dump();
+  EXPECT_EQ(dev["spinning"]["aligned"], false);
+  EXPECT_EQ(dev["spinning"]["strides"], 0);
+  EXPECT_FALSE(dev["recovers"].contains("notice")) << dev["recovers"].dump();
+  EXPECT_EQ(dev["recovers"]["aligned"], true);
+  EXPECT_EQ(dev["recovers"]["strides"], 1);  // the too_long motion
+  EXPECT_EQ(dev["recovers"]["invalid_strides"], 1);
+  EXPECT_FALSE(dev["still"].contains("notice")) << dev["still"].dump();
+  EXPECT_EQ(dev["still"]["aligned"], true);
+
+  w.send("?STATUS;\n");
+  auto st = w.next("STATUS");
+  ASSERT_TRUE(st);
+  for (const Json& d : (*st)["devices"])
+    EXPECT_EQ(d.contains("notice"), d["device"] == "spinning") << d.dump();
+
+  CtlRun devices = gaitctl(dir, {"devices"});
+  ASSERT_EQ(devices.rc, 0) << devices.err;
+  EXPECT_NE(devices.out.find("\nspinning: NOTICE: " + notice + "\n"), std::string::npos)
+      << devices.out;
+  EXPECT_EQ(count(devices.out, "NOTICE"), 1u) << devices.out;
+
+  // The log: once when it starts, once when it ends; nothing for the still unit.
+  const std::string log = g.log();
+  EXPECT_EQ(count(log, "spinning: " + notice + "\n"), 1u) << log;
+  EXPECT_EQ(count(log, "recovers: " + notice + "\n"), 1u) << log;
+  EXPECT_EQ(count(log, "recovers: a foot-flat found again, after 1"), 1u) << log;
+  EXPECT_EQ(count(log, "spinning: a foot-flat found again"), 0u) << log;
+  EXPECT_EQ(count(log, "still: no foot-flat"), 0u) << log;
+  EXPECT_EQ(count(log, "still: a foot-flat"), 0u) << log;
+
+  g.child().signal(SIGTERM);
+  EXPECT_EQ(g.child().wait(), 0) << g.log();
 }
 
 }  // namespace
