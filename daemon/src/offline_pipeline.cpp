@@ -2,6 +2,7 @@
 
 #include <utility>
 
+#include "foot_flat_notice.hpp"
 #include "stride_json.hpp"
 
 namespace gaitd::offline {
@@ -78,6 +79,8 @@ void OfflinePipeline::deliver(const est::StrideEstimator::Output& out) {
     ++strides_;
     if (s.valid())
       ++valid_;
+    if ((s.reasons & est::kTooLong) != 0)
+      too_long_heel_off_t_ = s.t_heel_off_s;  // the estimator waits for a foot-flat from here
     if (out_.strides != nullptr)
       write_line(*out_.strides, stride_json(s));
   }
@@ -87,6 +90,18 @@ void OfflinePipeline::deliver(const est::StrideEstimator::Output& out) {
     if (out_.collect != nullptr)
       out_.collect->push_back(p);
   }
+}
+
+RunCounters OfflinePipeline::counters() const {
+  RunCounters c;
+  static_cast<est::EstimatorCounters&>(c) = estimator_.counters();
+  c.rate_hz = estimator_.settings().rate_hz;
+  c.last_sample_t_s = estimator_.last_sample_t_s();
+  c.aligned_at_end = estimator_.aligned();
+  // Not aligned after a foot-flat: only a too_long motion does that (its heel-off recorded).
+  if (!c.aligned_at_end && c.foot_flats > 0)
+    c.no_foot_flat_since_t_s = too_long_heel_off_t_;
+  return c;
 }
 
 std::string counters_summary(const est::EstimatorCounters& c) {
@@ -120,7 +135,37 @@ std::string counters_summary(const est::EstimatorCounters& c) {
   return out;
 }
 
-void write_summary(std::ostream& log, const std::string& head, const est::EstimatorCounters& c) {
+std::string foot_flat_note(const RunCounters& c) {
+  namespace ff = foot_flat;
+  if (c.samples == 0)
+    return {};
+  if (c.foot_flats == 0) {
+    const std::string length =
+        c.rate_hz > 0.0 ? ", about " + ff::seconds(static_cast<double>(c.samples) / c.rate_hz)
+                        : std::string();
+    return "no foot-flat found in the whole recording (" + std::to_string(c.samples) + " samples" +
+           length + "): " + ff::kCause + "; no stride could be measured";
+  }
+  const double moving_s = c.last_sample_t_s - c.no_foot_flat_since_t_s;  // NaN when aligned
+  if (!c.aligned_at_end && moving_s >= ff::kNoticeAfterS) {
+    return "no foot-flat found in the last " + ff::seconds(moving_s) + " of the recording (from " +
+           ff::seconds(c.no_foot_flat_since_t_s) +
+           " to its end) while the unit moved: " + ff::kCause +
+           "; strides cannot be measured there";
+  }
+  if (c.strides == 0) {
+    const std::string flats = c.foot_flats == 1 ? std::string("one foot-flat")
+                                                : std::to_string(c.foot_flats) + " foot-flats";
+    return "no strides: " + flats +
+           " found, but no motion from one to the next (the unit kept still, its motions were "
+           "too short or shuffles, or the recording ended in a motion)";
+  }
+  return {};
+}
+
+void write_summary(std::ostream& log, const std::string& head, const RunCounters& c) {
+  if (const std::string note = foot_flat_note(c); !note.empty())
+    log << "gaitd-offline: note: " << note << '\n';
   const std::string counters = counters_summary(c);
   log << head << (counters.empty() ? "" : "; ") << counters << '\n';
 }

@@ -195,6 +195,74 @@ TEST_F(GaitdOffline, UnitFlags) {
   EXPECT_THAT(si.err, HasSubstr("(--rate)"));
 }
 
+// A unit at 200 Hz (rad/s, m/s²): still for still_s, then turning at 3 rad/s about its Y axis
+// for spin_s (the foot-flat detector sees motion all along: no foot-flat), then still_after_s
+// still again.
+std::string spinning_csv(double still_s, double spin_s, double still_after_s) {
+  std::ostringstream o;
+  o << "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n";
+  const int n = static_cast<int>(std::lround((still_s + spin_s + still_after_s) * 200.0));
+  for (int k = 0; k < n; ++k) {
+    const double t = k / 200.0;
+    const bool spin = t >= still_s && t < still_s + spin_s;
+    o << t << ",0," << (spin ? 3 : 0) << ",0,0,0,9.81\n";
+  }
+  return o.str();
+}
+
+// Issue 26: a recording that moves but shows no foot-flat says so in words, on a line of its
+// own before the summary line (which stays the last); a still one says why it has no stride,
+// and a walk has no such line (SimulatedNoiselessWalk: one line).
+TEST_F(GaitdOffline, SaysSoWhenARecordingShowsNoFootFlat) {
+  const std::string units = " --gyro-unit rad/s";
+  Result r = run("--input " + quoted(write("spin.csv", spinning_csv(0, 14.5, 0))) + units);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(r.out.empty()) << r.out;
+  std::vector<std::string> err = lines_of(r.err);
+  ASSERT_EQ(err.size(), 2u) << r.err;
+  EXPECT_EQ(err[0],
+            "gaitd-offline: note: no foot-flat found in the whole recording (2900 samples, about "
+            "14.5 s): the detector cannot see this unit's foot-flats (see docs/estimator.md, 'The "
+            "adaptive foot-flat threshold'); no stride could be measured");
+  EXPECT_THAT(err[1], StartsWith("gaitd-offline: " + file("spin.csv").string() +
+                                 ": 0 strides, 0 valid, from 2900 samples at 200 Hz"));
+
+  // Still for 2 s, then turning to the end: one too_long stride, and the last 13 s (from its
+  // heel-off) without a foot-flat.
+  r = run("--input " + quoted(write("late.csv", spinning_csv(2, 13, 0))) + units);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  err = lines_of(r.err);
+  ASSERT_EQ(err.size(), 2u) << r.err;
+  EXPECT_THAT(err[0], StartsWith("gaitd-offline: note: no foot-flat found in the last 13"));
+  EXPECT_THAT(err[0], HasSubstr(" s to its end) while the unit moved: the detector cannot see this "
+                                "unit's foot-flats (see docs/estimator.md, 'The adaptive "
+                                "foot-flat threshold'); strides cannot be measured there"));
+  EXPECT_THAT(err[1], HasSubstr(": 1 strides, 0 valid, from 3000 samples"));
+  EXPECT_THAT(err[1], HasSubstr("too_long=1"));
+  ASSERT_EQ(strides_of(r.out).size(), 1u);
+  EXPECT_EQ(strides_of(r.out)[0]["reason"], "too_long");
+
+  // The same with a foot-flat at the end: nothing to say; and turning for less than 10 s
+  // after the last foot-flat neither.
+  for (const std::string& csv : {spinning_csv(2, 13, 1), spinning_csv(2, 7, 0)}) {
+    r = run("--input " + quoted(write("ok.csv", csv)) + units);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(lines_of(r.err).size(), 1u) << r.err;
+    EXPECT_THAT(r.err, Not(HasSubstr("note:")));
+  }
+
+  // Lying still: one foot-flat, no motion, no stride, and the words say so.
+  r = run("--input " + quoted(write("still.csv", spinning_csv(20, 0, 0))) + units);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  err = lines_of(r.err);
+  ASSERT_EQ(err.size(), 2u) << r.err;
+  EXPECT_EQ(err[0],
+            "gaitd-offline: note: no strides: one foot-flat found, but no motion from one to the "
+            "next (the unit kept still, its motions were too short or shuffles, or the recording "
+            "ended in a motion)");
+  EXPECT_THAT(err[1], HasSubstr(": 0 strides, 0 valid, from 4000 samples"));
+}
+
 TEST_F(GaitdOffline, BadInputNamesFileAndLine) {
   const std::string header = "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n";
   const fs::path bad =

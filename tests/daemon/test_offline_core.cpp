@@ -150,6 +150,57 @@ TEST(CountersSummary, ListsOnlyNonZeroConditions) {
   EXPECT_EQ(counters_summary(c), "saturated=2 time_jumps=1");
 }
 
+// The note before the summary line (foot_flat_notice.hpp): only when the detector's missing
+// foot-flats kept the strides from being measured, and then in words.
+TEST(FootFlatNote, SaysWhyNoStrideWasMeasured) {
+  RunCounters c;
+  c.rate_hz = 200;
+  EXPECT_EQ(foot_flat_note(c), "");  // no samples: nothing to say (the summary says 0 samples)
+
+  c.samples = 2900;  // moving all along: no foot-flat at all
+  c.last_sample_t_s = 14.495;
+  EXPECT_EQ(foot_flat_note(c),
+            "no foot-flat found in the whole recording (2900 samples, about 14.5 s): the "
+            "detector cannot see this unit's foot-flats (see docs/estimator.md, 'The adaptive "
+            "foot-flat threshold'); no stride could be measured");
+
+  c.foot_flats = 1;  // a foot-flat, then a too_long motion from 1 s, and none to the end
+  c.strides = c.invalid_strides = c.too_long = 1;
+  c.no_foot_flat_since_t_s = 1.0;
+  EXPECT_EQ(foot_flat_note(c),
+            "no foot-flat found in the last 13.5 s of the recording (from 1 s to its end) while "
+            "the unit moved: the detector cannot see this unit's foot-flats (see "
+            "docs/estimator.md, 'The adaptive foot-flat threshold'); strides cannot be measured "
+            "there");
+  c.no_foot_flat_since_t_s = 4.6;  // 9.9 s: under foot_flat::kNoticeAfterS
+  EXPECT_EQ(foot_flat_note(c), "");
+  c.no_foot_flat_since_t_s = 1.0;
+  c.aligned_at_end = true;  // a foot-flat at the end after all
+  EXPECT_EQ(foot_flat_note(c), "");
+
+  RunCounters still;  // lying still: one foot-flat, aligned to the end, no stride
+  still.rate_hz = 200;
+  still.samples = 4000;
+  still.foot_flats = 1;
+  still.aligned_at_end = true;
+  still.last_sample_t_s = 19.995;
+  EXPECT_EQ(foot_flat_note(still),
+            "no strides: one foot-flat found, but no motion from one to the next (the unit kept "
+            "still, its motions were too short or shuffles, or the recording ended in a motion)");
+  still.strides = 3;  // a walk: nothing to say
+  EXPECT_EQ(foot_flat_note(still), "");
+
+  // The note comes before the summary line, which stays the last.
+  std::ostringstream log;
+  write_summary(log, "gaitd-offline: x.csv: 0 strides, 0 valid", RunCounters{});
+  EXPECT_EQ(log.str(), "gaitd-offline: x.csv: 0 strides, 0 valid\n");
+  log.str("");
+  still.strides = 0;
+  write_summary(log, "gaitd-offline: x.csv: 0 strides, 0 valid", still);
+  EXPECT_THAT(log.str(), ::testing::StartsWith("gaitd-offline: note: no strides: one foot-flat"));
+  EXPECT_THAT(log.str(), ::testing::EndsWith("\ngaitd-offline: x.csv: 0 strides, 0 valid\n"));
+}
+
 TEST(NumberFormat, ShortestExactAndRounded) {
   std::string s;
   append_number(s, 0.1);
