@@ -730,24 +730,25 @@ void StrideEstimator::make_early(std::size_t onset) {
   EarlyStride r;
   r.index = stride_index_;
   r.t_s = bm.s.t_s;
-  r.t_start_s = stance_onset_t_;
+  r.t_start_s = fold_.on ? fold_.t_start : stance_onset_t_;  // a shuffle before it is folded in
   r.t_heel_off_s = seg_[heel_off_k_].s.t_s;
   r.t_end_s = seg_[onset].s.t_s;
   r.duration_s = r.t_end_s - r.t_start_s;
   r.stance_s = r.t_heel_off_s - r.t_start_s;
   r.swing_s = r.t_end_s - r.t_heel_off_s;
-  r.displacement_r = p_m;
-  r.length_m = p_m.head<2>().norm();
+  r.displacement_r = (fold_.on ? fold_.d : Eigen::Vector3d::Zero()) + p_m;
+  r.length_m = r.displacement_r.head<2>().norm();
   const Quaternion qu_m = s_.slerp ? renormalized(qe * bm.q) : renormalized(bm.q);
-  const double yaw_start = s_.stance_alignment == StanceAlignment::kTracked
+  const double yaw_start = fold_.on ? fold_.yaw
+                           : s_.stance_alignment == StanceAlignment::kTracked
                                ? stance_onset_yaw_
                                : yaw_of(renormalized(b0.q));
   r.heading_change_rad = wrap_angle(yaw_of(qu_m) - yaw_start);
   r.speed_mps = r.duration_s > 0.0 ? r.length_m / r.duration_s : 0.0;
   r.slerp_correction_rad = correction;
-  r.reasons = seg_reasons_;
-  r.notes = seg_notes_;
-  r.samples_lost = seg_lost_;
+  r.reasons = seg_reasons_ | (fold_.on ? fold_.reasons : 0u);
+  r.notes = seg_notes_ | (fold_.on ? fold_.notes : 0u);
+  r.samples_lost = seg_lost_ + (fold_.on ? fold_.lost : 0u);
   if (r.swing_s < s_.min_swing_s)
     r.reasons |= kTooShort;
   // Across a time stamp far off (a corrupt one: a step of 1e300 s, say) the weights of the
@@ -760,7 +761,7 @@ void StrideEstimator::make_early(std::size_t onset) {
     return;
   // Of the gait events only the IC before the stride is known here (the others need the
   // positions of the whole interval).
-  r.t_pre_ic_s = stance_onset_t_ == last_end_t_ ? last_ic_t_ : kNaN;
+  r.t_pre_ic_s = r.t_start_s == last_end_t_ ? last_ic_t_ : kNaN;
   early_out_ = true;
   out_early_.push_back(r);
 }
@@ -824,6 +825,7 @@ void StrideEstimator::drop_interval() {
   r.samples_lost = seg_lost_;
   last_ic_t_ = kNaN;  // the next stride follows a realignment: no IC before it is known
   last_end_t_ = kNaN;
+  fold_.on = false;   // nor a shuffle before it
   r.n_samples = static_cast<std::uint32_t>(seg_.size());
   out_strides_.push_back(r);
   heading_src_ = seg_.back().q;
@@ -977,26 +979,41 @@ void StrideEstimator::end_interval(std::size_t onset) {
       for (std::size_t k = bd.start; k <= bd.end_state && lift < s_.shuffle_max_lift_m; ++k)
         lift = std::max(lift, p_at(k).z() - p0.z());
       if (d.head<2>().norm() < s_.min_stride_m && lift < s_.shuffle_max_lift_m) {
+        // Folded into the stride that follows: its time, turn and displacement are that
+        // stride's (a shuffle is part of the stance, like a turn on the stance foot).
         ++counters_.shuffles;
-        last_ic_t_ = kNaN;  // the foot was put down; no IC of a stride before the next one
-        last_end_t_ = seg_[bd.end_time].s.t_s;
+        if (!fold_.on) {
+          fold_ = Fold{};
+          fold_.on = true;
+          fold_.t_start = stance_onset_t_;
+          fold_.yaw = s_.stance_alignment == StanceAlignment::kTracked ? stance_onset_yaw_
+                                                                        : yaw_of(qu_at(bd.start));
+        }
+        fold_.d += d;
+        fold_.reasons |= seg_reasons_;
+        fold_.notes |= seg_notes_;
+        fold_.lost += seg_lost_;
         continue;
       }
     }
+    const bool folded = i == 0 && fold_.on;
+    if (folded)
+      pre_ic = fold_.t_start == last_end_t_ ? last_ic_t_ : kNaN;
     StrideResult r;
     r.index = stride_index_++;
-    r.t_start_s = i == 0 ? stance_onset_t_ : seg_[bd.start].s.t_s;
+    r.t_start_s = folded ? fold_.t_start : i == 0 ? stance_onset_t_ : seg_[bd.start].s.t_s;
     r.t_heel_off_s = seg_[bd.heel_off].s.t_s;
     r.t_end_s = seg_[bd.end_time].s.t_s;
     r.duration_s = r.t_end_s - r.t_start_s;
     r.stance_s = r.t_heel_off_s - r.t_start_s;
     r.swing_s = r.t_end_s - r.t_heel_off_s;
     const Eigen::Vector3d p_start = p_at(bd.start), p_end = p_at(bd.end_state);
-    r.displacement_r = p_end - p_start;
+    r.displacement_r = (folded ? fold_.d : Eigen::Vector3d::Zero()) + (p_end - p_start);
     r.length_m = r.displacement_r.head<2>().norm();
     // kTracked: the first stride of the interval began with the foot-flat, and a turn on the
     // stance foot counts too.
-    const double yaw_start = i == 0 && s_.stance_alignment == StanceAlignment::kTracked
+    const double yaw_start = folded ? fold_.yaw
+                             : i == 0 && s_.stance_alignment == StanceAlignment::kTracked
                                  ? stance_onset_yaw_
                                  : yaw_of(qu_at(bd.start));
     const Quaternion qu_end = bd.end_state == m ? qu_m : qu_at(bd.end_state);
@@ -1010,9 +1027,11 @@ void StrideEstimator::end_interval(std::size_t onset) {
     r.attitude_end = make_attitude(qu_end);
     r.position_end_r = p_origin_r_ + p_end;
     r.slerp_correction_rad = correction;
-    r.reasons = seg_reasons_;
-    r.notes = seg_notes_;
-    r.samples_lost = seg_lost_;
+    r.reasons = seg_reasons_ | (folded ? fold_.reasons : 0u);
+    r.notes = seg_notes_ | (folded ? fold_.notes : 0u);
+    r.samples_lost = seg_lost_ + (folded ? fold_.lost : 0u);
+    if (folded)
+      fold_.on = false;
     if (r.swing_s < s_.min_swing_s)
       r.reasons |= kTooShort;
     r.n_samples = static_cast<std::uint32_t>(bd.end_time - bd.heel_off + 1);

@@ -849,6 +849,41 @@ TEST(Detector, AFootTurnedOnTheSpotIsAShuffleNotAStride) {
   EXPECT_NEAR(one[0].heading_change_rad, 2.0 * 0.4 * 2.0 / 3.141592653589793, 0.02);
 }
 
+// A shuffle in the middle of the walk (the foot turned by 0.38 rad about the vertical while
+// flat, in the 10th foot-flat) is folded into the stride that follows it: that stride starts
+// at the foot-flat before the shuffle and its heading change is the turn; the walk has as many
+// strides as without it.
+TEST(Detector, AShuffleIsFoldedIntoTheStrideAfterIt) {
+  const sim::Trajectory traj{sim::TrajectorySettings{}};
+  const double onset = std::round(traj.foot_flat_onsets()[10] * 200.0) / 200.0;
+  const double t0 = onset + 0.1, len = 0.25;  // within the 0.525 s foot-flat
+  const Fed clean = feed_mutated([](std::size_t, ImuSample&) { return true; });
+  const Fed f = feed_mutated([&](std::size_t, ImuSample& s) {
+    const double t = s.t_s - t0;
+    if (t >= 0.0 && t < len)
+      s.omega_b += 2.0 * std::sin(3.141592653589793 * t / len) * s.f_b.normalized();
+    return true;
+  });
+  const double turn = 2.0 * len * 2.0 / 3.141592653589793;
+  EXPECT_EQ(f.counters.shuffles, 1u);
+  ASSERT_EQ(f.strides.size(), clean.strides.size());
+  std::size_t folded = 0;
+  for (std::size_t i = 0; i < f.strides.size(); ++i) {
+    const StrideResult& s = f.strides[i];
+    EXPECT_TRUE(s.valid()) << i << ": " << stride_reason_string(s.reasons);
+    EXPECT_NEAR(s.length_m, clean.strides[i].length_m, 0.01) << i;
+    EXPECT_EQ(s.t_start_s, clean.strides[i].t_start_s) << i;
+    if (std::abs(s.t_start_s - onset) < 0.02) {  // detected within a few samples
+      ++folded;
+      EXPECT_NEAR(s.heading_change_rad, turn, 0.01) << i;
+      EXPECT_EQ(s.t_pre_ic_s, f.strides[i - 1].t_ic_s) << i;
+    } else {
+      EXPECT_NEAR(s.heading_change_rad, 0.0, 0.01) << i;
+    }
+  }
+  EXPECT_EQ(folded, 1u);
+}
+
 // The gait events of the simulated walk: in order within each stride, the IC before it is the
 // previous stride's, and the contact times are the same for every stride of the periodic walk.
 TEST(GaitEvents, EveryStrideOfTheWalkHasItsEventsInOrder) {

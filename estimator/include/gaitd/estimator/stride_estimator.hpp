@@ -94,8 +94,10 @@ struct EstimatorSettings {
   // A motion that neither moves the foot min_stride_m (horizontally, between the two
   // foot-flats) nor lifts it shuffle_max_lift_m is a shuffle, not a stride: a weight shift, a
   // foot slid or turned on the spot. A step lifts the foot; a shuffle does not. It is
-  // integrated like any other (the trajectory goes on through it) but not reported, and
-  // counted (EstimatorCounters::shuffles). Not with cycles_per_update = 2, nor for a motion
+  // integrated like any other (the trajectory goes on through it) and counted
+  // (EstimatorCounters::shuffles), but not reported: it is folded into the stride that
+  // follows it, whose start, heading change and displacement then run from the foot-flat
+  // before the shuffle (a shuffle is part of the stance, like a turn on the stance foot). Not with cycles_per_update = 2, nor for a motion
   // whose early estimate was announced (its stride follows, whatever its length). min_stride_m
   // = 0: every motion is a stride.
   double min_stride_m = 0.10;
@@ -482,6 +484,15 @@ class StrideEstimator {
   GaitEventFinder events_;
   double last_ic_t_ = kNaN;
   double last_ff_t_ = kNaN;  // onset of the newest foot-flat, s
+  // Shuffles since the last stride, folded into the next one: from the onset of the
+  // foot-flat before the first of them, its heading, their displacement, reasons and notes.
+  struct Fold {
+    bool on = false;
+    double t_start = 0.0, yaw = 0.0;
+    Eigen::Vector3d d{0, 0, 0};
+    std::uint32_t reasons = 0, notes = 0, lost = 0;
+  };
+  Fold fold_;
   double last_end_t_ = kNaN;
   template <class PositionAt>
   GaitEventTimes stride_events(std::size_t from, std::size_t to, PositionAt&& p_at);
