@@ -108,7 +108,9 @@ void ShoeDetector::end_block() {
   block_n_ = 0;
   block_min_ = std::numeric_limits<double>::infinity();
   block_max_ = 0.0;
-  if (blocks_full_ == 0 || quiet_run_ > 3)
+  // Until half the horizon is known the levels may be those of one phase only (a recording
+  // that starts in the middle of a swing): γ.
+  if (2 * blocks_full_ < blocks_ || quiet_run_ > 3)
     return;
   work_.assign(ring_min_.begin(), ring_min_.begin() + static_cast<std::ptrdiff_t>(blocks_full_));
   double lw = 0.0;

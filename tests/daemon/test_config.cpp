@@ -98,6 +98,8 @@ void expect_default_estimator(const est::EstimatorSettings& a, double tol = 0.0)
   EXPECT_EQ(a.min_swing_s, d.min_swing_s);
   EXPECT_EQ(a.max_swing_s, d.max_swing_s);
   EXPECT_EQ(a.max_sample_gap_s, d.max_sample_gap_s);
+  EXPECT_EQ(a.min_stride_m, d.min_stride_m);
+  EXPECT_EQ(a.shuffle_max_lift_m, d.shuffle_max_lift_m);
   EXPECT_EQ(a.midpoint_rate, d.midpoint_rate);
   EXPECT_EQ(a.emit_trajectory, d.emit_trajectory);
   EXPECT_NEAR(a.gyro_bias_sd_radps, d.gyro_bias_sd_radps, tol);
@@ -123,6 +125,9 @@ void expect_default_estimator(const est::EstimatorSettings& a, double tol = 0.0)
   EXPECT_NEAR(a.shoe_detector.sigma_gyro_radps, d.shoe_detector.sigma_gyro_radps, tol);
   EXPECT_EQ(a.shoe_detector.gamma, d.shoe_detector.gamma);
   EXPECT_EQ(a.shoe_detector.gravity_mps2, d.shoe_detector.gravity_mps2);
+  EXPECT_EQ(a.shoe_detector.adaptive, d.shoe_detector.adaptive);
+  EXPECT_EQ(a.shoe_detector.adaptive_horizon_s, d.shoe_detector.adaptive_horizon_s);
+  EXPECT_EQ(a.shoe_detector.adaptive_factor, d.shoe_detector.adaptive_factor);
 }
 
 void expect_default_daemon(const Config& c) {
@@ -191,7 +196,7 @@ TEST_F(ConfigTest, ExampleDefaultsUncommentedAreTheDefaults) {
     }
     uncommented += line + "\n";
   }
-  EXPECT_EQ(n, 13 + 29 + 3 + 5 + 9);  // [daemon], [estimator], its two tables, left_foot
+  EXPECT_EQ(n, 13 + 31 + 3 + 8 + 9);  // [daemon], [estimator], its two tables, left_foot
   const Config c = parse(uncommented);
   expect_default_daemon(c);
   expect_default_estimator(c.estimator, 1e-5);  // deg/s written with 6 digits

@@ -21,7 +21,8 @@
 //    never above the geometric mean of the quietest and the busiest moment (a swing is not
 //    called still). A run of quiet blocks (every T_k below 2γ: standing) enters the levels
 //    with its first three blocks only, so that a rest does not hide the level of the walk
-//    that follows it.
+//    that follows it. Until half the horizon has been seen, the threshold is γ (the levels
+//    of a recording's first 0.1 s may be those of one swing).
 //
 // Both are streaming: push() takes one sample and returns the sample `delay()` samples
 // earlier with its label (the SHOE window is centred, so its decision needs W/2 samples of
