@@ -980,6 +980,9 @@ def score_ipol_foot(meta, side, strides, tol, rate=100.0):
             r["stride_time_err_ms"].append((est - (steps[i + 1][1] - steps[i][1])) * 1000.0)
     r["legs_m"] = [sum(s["length_m"] for s, mj in zip(strides, mids)
                        if s.get("valid") and lo <= mj <= hi) for lo, hi in ((tb0, u0), (u1, tb1))]
+    # The whole recording: the feet stand side by side before and after the trial, so only
+    # over all of it must they have walked the same distance.
+    r["walked_m"] = sum(s["length_m"] for s in strides if s.get("valid"))
     r["uturn_heading_deg"] = sum(s.get("heading_change_deg") or 0.0 for s, mj in zip(strides, mids)
                                  if u0 - IPOL_UTURN_MARGIN_S <= mj <= u1 + IPOL_UTURN_MARGIN_S)
     return r
@@ -1026,6 +1029,12 @@ def aggregate_ipol(recs):
             for a, b in zip(byside["Left"]["legs_m"], byside["Right"]["legs_m"]):
                 if a + b > 0:
                     lr.append(100.0 * abs(a - b) / ((a + b) / 2))
+    lr_trial = []
+    for _, _, byside in recs:
+        if "Left" in byside and "Right" in byside:
+            a, b = byside["Left"]["walked_m"], byside["Right"]["walked_m"]
+            if a + b > 0:
+                lr_trial.append(100.0 * abs(a - b) / ((a + b) / 2))
     turn_err = [abs(abs(r["uturn_heading_deg"]) - 180.0) for *_, r in feet]
     steps = tot["steps_straight"] + tot["steps_uturn"]
     found = tot["found_straight"] + tot["found_uturn"]
@@ -1063,6 +1072,8 @@ def aggregate_ipol(recs):
         "legs_below_8m": sum(1 for x in legs if x < IPOL_SHORT_LEG_M),
         "lr_pairs": len(lr), "lr_diff_median_pct": quantile(lr, 50),
         "lr_diff_p95_pct": quantile(lr, 95),
+        "lr_trial_pairs": len(lr_trial), "lr_trial_median_pct": quantile(lr_trial, 50),
+        "lr_trial_p95_pct": quantile(lr_trial, 95),
         "uturns": len(turn_err), "uturn_heading_median_err_deg": quantile(turn_err, 50),
         "uturn_heading_p95_err_deg": quantile(turn_err, 95),
         "_legs": legs, "_lr": lr, "_turn_err": turn_err, "_ic": ic, "_fc": fc, "_st": st,
@@ -1347,11 +1358,14 @@ def report_goals(s):
             add("ipol-gait", f"{name} timing MAE (bias / SD), ms",
                 f"{fmt(e['mae_ms'])} ({fmt(e['mean_ms'], '+.1f')} / {fmt(e['sd_ms'])})"
                 if e["n"] else "—", "≤ 20", le(e["mae_ms"], 20.0))
+        add("ipol-gait", "left vs right over the trial: median / 95th percentile, %",
+            f"{fmt(p['lr_trial_median_pct'], '.2f')} / {fmt(p['lr_trial_p95_pct'], '.2f')}",
+            "≤ 1.5 / ≤ 4",
+            None if p["lr_trial_median_pct"] is None else
+            p["lr_trial_median_pct"] <= 1.5 and p["lr_trial_p95_pct"] <= 4.0)
         add("ipol-gait", "left vs right per leg: median / 95th percentile, %",
             f"{fmt(p['lr_diff_median_pct'], '.2f')} / {fmt(p['lr_diff_p95_pct'], '.2f')}",
-            "≤ 1.5 / ≤ 4",
-            None if p["lr_diff_median_pct"] is None else
-            p["lr_diff_median_pct"] <= 1.5 and p["lr_diff_p95_pct"] <= 4.0)
+            "(a leg's end is no common moment)", None)
         add("ipol-gait", "10 m legs: median (5th percentile, min), m",
             f"{fmt(p['legs_median_m'], '.2f')} ({fmt(p['legs_p5_m'], '.2f')}, "
             f"{fmt(p['legs_min_m'], '.2f')})", "9.5–10.2",
@@ -1421,6 +1435,8 @@ LIMIT_SPEC = [
     ("ipol", "legs_below_8m", "max", ("count", 2, 0.1)),
     ("ipol", "lr_diff_median_pct", "max", ("rel", 0.10, 0.2, 2)),
     ("ipol", "lr_diff_p95_pct", "max", ("rel", 0.10, 0.5, 2)),
+    ("ipol", "lr_trial_median_pct", "max", ("rel", 0.10, 0.2, 2)),
+    ("ipol", "lr_trial_p95_pct", "max", ("rel", 0.10, 0.5, 2)),
     ("ipol", "uturn_heading_median_err_deg", "max", ("rel", 0.10, 0.5, 1)),
     ("ipol", "uturn_heading_p95_err_deg", "max", ("rel", 0.10, 1.0, 1)),
 ]
