@@ -14,17 +14,15 @@ once, so all runs use the same build even while it is being rebuilt. The runs go
 (os.cpu_count() workers, --jobs). Markdown on stdout; it starts with one summary table of
 every corpus against the goals of issue 26.
 
-Input. `gaitd-offline --help` is read once at the start. When it lists `--format` (the reader
-of Xsens MT Manager text, x-io CSV and gaitmap CSV), every original file is passed as it is
-(`--input ORIGINAL`, plus `--format auto` when the help mentions auto, and for gaitmap
-`--sensor FOOT`, the sensor of the two in the file) and nothing is converted. Otherwise (or
-with --convert) the script writes gaitd's own CSV (time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,
-acc_z; docs/offline-csv.md) in convert_to_offline_csv(), the one function to delete when the
-reader is everywhere. If the reader refuses an original (exit status 2), that recording is
-converted instead and the report says so.
+Input. Every recording is passed to gaitd-offline as it is (`--input ORIGINAL --format auto`,
+and for gaitmap `--sensor FOOT`, the sensor of the two in the file): its reader takes Xsens MT
+Manager text, x-io CSV and gaitmap CSV (docs/offline-csv.md). `gaitd-offline --help` is read
+once at the start; a binary whose help lists no `--format` is refused (exit status 2, one
+line naming it).
 
 1. gaitmap (gaitmap/, 2 x 20 m walk with a turn, both feet, motion capture). Per foot:
-   gaitd-offline --input FOOT.csv --gyro-unit deg/s --accel-unit m/s2 --rate 204.8 --strides S
+   gaitd-offline --input imu_sample.csv --format auto --sensor FOOT --gyro-unit deg/s
+                 --accel-unit m/s2 --rate 204.8 --strides S
    Matching: a reference stride runs from one mid-stance to the next (IMU samples at
    204.8 Hz); a gaitd stride from one foot-flat onset (t_start_s) to the next (t_end_s). A
    reference border's distance to a gaitd border is its distance to that border's foot-flat
@@ -90,8 +88,9 @@ converted instead and the report says so.
 Every corpus also gets the counts of the stride JSON (valid, invalid, each reason word, the
 notes) and the sum of the counters of gaitd-offline's summary line (stderr).
 
---gaps (a separate mode): the gap experiment. gaitmap's two feet get a time column (sample
-index / 204.8 s); 1 %, 3 % and 8 % (--gap-rates) of the samples are dropped in bursts of 1-10
+--gaps (a separate mode): the gap experiment. write_gap_recording() writes each of gaitmap's
+feet as test data in gaitd's own CSV (time_s,gyro_x,...,acc_z, deg/s and m/s2; time_s =
+sample index / 204.8 s, so a dropped sample leaves a gap in time); 1 %, 3 % and 8 % (--gap-rates) of the samples are dropped in bursts of 1-10
 consecutive samples (length uniform in 1..10, start uniform at random over the recording
 without its first and last second; bursts are drawn until the loss is reached, so they may
 touch or overlap), seeds 1..--gap-seeds, independent for each foot. gaitd-offline runs with
@@ -142,11 +141,9 @@ FEET = ("left_sensor", "right_sensor")
 FOOT_SHORT = {"left_sensor": "left", "right_sensor": "right"}
 MARKER = {"left_sensor": "L", "right_sensor": "R"}
 AXES = ("gyr_x", "gyr_y", "gyr_z", "acc_x", "acc_y", "acc_z")
-OFFLINE_HEADER = "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z"
-XIO_COLUMNS = ["Time (s)", "Gyroscope X (deg/s)", "Gyroscope Y (deg/s)", "Gyroscope Z (deg/s)",
-               "Accelerometer X (g)", "Accelerometer Y (g)", "Accelerometer Z (g)"]
+GAP_CSV_HEADER = "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z"
+XIO_TIME_COLUMN = "Time (s)"
 XIO_WALKS = (("xio_short", "short_walk.csv"), ("xio_long", "long_walk.csv"))
-IPOL_COLUMNS = ["PacketCounter", "Gyr_X", "Gyr_Y", "Gyr_Z", "Acc_X", "Acc_Y", "Acc_Z"]
 IPOL_SIDES = (("lf", "Left"), ("rf", "Right"))
 IPOL_UTURN_MARGIN_S = 1.0
 IPOL_SHORT_LEG_M = 8.0
@@ -164,10 +161,6 @@ ANCHORS = {
 
 class Failure(Exception):
     """A one-line error: bad input, a failing run, a bad limits file (exit status 2)."""
-
-
-class Refused(Failure):
-    """gaitd-offline exited with status 2: it could not read the input or the arguments."""
 
 
 # ----------------------------------------------------------------------------- set-up
@@ -191,9 +184,6 @@ def parse_args(argv):
     p.add_argument("--skip-missing", action="store_true",
                    help="exit with status 77 (a skipped test for ctest) when a data folder "
                         "is missing, instead of failing")
-    p.add_argument("--convert", action="store_true",
-                   help="convert every recording to gaitd's CSV even when gaitd-offline "
-                        "has --format (to compare the two readings)")
     p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
                    help="gaitd-offline runs at once (default: %(default)s)")
     p.add_argument("--tolerance", type=float, default=0.25,
@@ -269,16 +259,12 @@ def snapshot_binary(path, workdir, wait_s):
         time.sleep(1.0)
 
 
-def native_reader(help_text, force_convert):
-    """The extra arguments for passing original files, or None to convert them: the binary
-    reads them itself when its --help lists --format."""
-    if force_convert:
-        return None
-    m = re.search(r"^\s*(?:-\w,)?--format\b(.*(?:\n(?!\s*-).*)*)", help_text, re.M)
-    if not m:
-        return None
-    return {"format": ["--format", "auto"] if re.search(r"\bauto\b", m.group(1)) else [],
-            "sensor": re.search(r"^\s*--sensor\b", help_text, re.M) is not None}
+def require_reader(src, help_text):
+    """The binary must read the originals itself: its --help lists --format (and --sensor)."""
+    for opt in ("--format", "--sensor"):
+        if not re.search(r"^\s*(?:-\w,)?" + opt + r"\b", help_text, re.M):
+            raise Failure(f"{src}: its --help lists no {opt}; this script needs a gaitd-offline "
+                          "that reads the original recordings (docs/offline-csv.md)")
 
 
 def read_jsonl(path):
@@ -303,97 +289,25 @@ def run_gaitd(binary, input_args, passthrough, strides_path, source, early_path=
     r = subprocess.run(cmd, capture_output=True, text=True)
     err = r.stderr.strip()
     if r.returncode != 0:
-        cls = Refused if r.returncode == 2 else Failure
-        raise cls(f"gaitd-offline failed on {source} ({' '.join(input_args)}; "
+        raise Failure(f"gaitd-offline failed on {source} ({' '.join(input_args)}; "
                   f"exit {r.returncode}): " + (" | ".join(err.splitlines()) or "no message"))
     summary = [ln for ln in err.splitlines() if ln.strip()]
     return (read_jsonl(strides_path), read_jsonl(early_path) if early_path else [],
             summary[-1] if summary else "")
 
 
-# ============================================================================================
-# CONVERSION to gaitd's own CSV (docs/offline-csv.md). Only for a gaitd-offline without
-# --format; delete this function and the two lines that call it (in gaitd_input) once every
-# binary in use reads the originals.
-# ============================================================================================
-
-def convert_to_offline_csv(kind, src, dst, foot=None):
-    """Write SRC (kind gaitmap / xio / ipol; foot: gaitmap's sensor) as an offline CSV."""
-    out = [OFFLINE_HEADER]
-    if kind == "gaitmap":  # two header rows; no time column: time = index / 204.8 Hz
-        imu = two_header_table(src, [(foot, a) for a in AXES])
-        table = np.column_stack([imu["index"] / GAITMAP_RATE_HZ]
-                                + [imu[(foot, a)] for a in AXES])
-        out += [",".join(repr(float(v)) for v in row) for row in table]
-    else:
-        sep, names, rate = (",", XIO_COLUMNS, None) if kind == "xio" else ("\t", IPOL_COLUMNS,
-                                                                          True)
-        with open(need_file(src)) as f:
-            if rate:  # Xsens MT Manager: "Acquisition frequency: 100 Hz", then the header
-                m = re.match(r"\s*Acquisition frequency:\s*([0-9.]+)\s*Hz", f.readline())
-                if not m:
-                    raise Failure(f"{src}:1: no 'Acquisition frequency: N Hz'")
-                rate = float(m.group(1))
-            header = [h.strip().strip('"').lower() for h in f.readline().strip().split(sep)]
-            missing = [c for c in names if c.lower() not in header]
-            if missing:
-                raise Failure(f"{src}: missing columns: {', '.join(missing)}")
-            idx = [header.index(c.lower()) for c in names]
-            for n, line in enumerate(f, 3 if rate else 2):
-                fields = line.strip().split(sep)
-                if not line.strip():
-                    continue
-                try:
-                    row = [fields[i].strip() for i in idx]
-                    row[0] = repr(float(row[0]) / rate) if rate else row[0]
-                except (ValueError, IndexError):
-                    raise Failure(f"{src}:{n}: bad row")
-                out.append(",".join(row))
-    if len(out) == 1:
-        raise Failure(f"{src}: no data rows")
-    with open(dst, "w") as o:
-        o.write("\n".join(out) + "\n")
-
-# ============================================================================= end CONVERSION
-
-
-def gaitd_input(ctx, kind, src, tag, foot=None, convert=False):
-    """(the input arguments of gaitd-offline for SRC, converted or not)."""
-    reader = ctx["reader"]
-    if reader is not None and not convert:
-        extra = list(reader["format"])
-        if kind == "gaitmap" and reader["sensor"]:
-            extra += ["--sensor", foot]
-        return ["--input", src] + extra, False
-    dst = os.path.join(ctx["workdir"], tag + ".csv")
-    convert_to_offline_csv(kind, src, dst, foot)
-    return ["--input", dst], True
-
-
 def run_recording(ctx, kind, src, tag, foot=None, early=False, extra=(), unit_args=None):
-    """Run gaitd-offline on one recording (in a worker thread). A refused original is
-    converted and run again, with a note."""
-    note = None
-    input_args, converted = gaitd_input(ctx, kind, src, tag, foot)
+    """Run gaitd-offline on one original recording (in a worker thread)."""
+    input_args = ["--input", src, "--format", "auto"] + (["--sensor", foot] if foot else [])
     strides_path = os.path.join(ctx["workdir"], tag + "_strides.jsonl")
     early_path = os.path.join(ctx["workdir"], tag + "_early.jsonl") if early else None
     units = UNIT_ARGS[kind] if unit_args is None else unit_args
     source = f"{src}" + (f" ({foot})" if foot else "")
-    try:
-        strides, early_list, summary = run_gaitd(ctx["binary"], input_args + units,
-                                                 ctx["passthrough"], strides_path, source,
-                                                 early_path, extra)
-    except Refused as e:
-        if converted:
-            raise
-        note = f"{os.path.basename(src)}: the reader refused the original ({e}); converted"
-        input_args, converted = gaitd_input(ctx, kind, src, tag, foot, convert=True)
-        strides, early_list, summary = run_gaitd(ctx["binary"], input_args + units,
-                                                 ctx["passthrough"], strides_path, source,
-                                                 early_path, extra)
+    strides, early_list, summary = run_gaitd(ctx["binary"], input_args + units,
+                                             ctx["passthrough"], strides_path, source,
+                                             early_path, extra)
     return {"strides": strides, "early": early_list,
-            "summary": summary.replace(ctx["workdir"] + os.sep, ""),
-            "converted": converted, "note": note}
+            "summary": summary.replace(ctx["workdir"] + os.sep, "")}
 
 
 def run_all(ctx, jobs):
@@ -708,9 +622,7 @@ def score_gaitmap(args, gref, runs):
     both["sync_lag_ms"] = {FOOT_SHORT[f]: gref["sync"][f][0] * 1000 for f in FEET}
     both["counts"] = stride_counts(all_strides, [runs[f]["summary"] for f in FEET])
     return both, {"rows": rows, "extras": extras, "invalid": invalid,
-                  "runs": [runs[f]["summary"] for f in FEET], "sync": gref["sync"],
-                  "notes": [runs[f]["note"] for f in FEET if runs[f].get("note")],
-                  "converted": any(runs[f].get("converted") for f in FEET)}
+                  "runs": [runs[f]["summary"] for f in FEET], "sync": gref["sync"]}
 
 
 def gaitmap_jobs(ctx, gref):
@@ -723,7 +635,6 @@ def gaitmap_jobs(ctx, gref):
 def report_gaitmap(g, det, args):
     out = ["## gaitmap: 2 × 20 m walk with a turn, motion-capture reference", ""]
     out += [f"- `{s}`" for s in det["runs"]]
-    out += [f"- note: {n}" for n in det.get("notes", [])]
     lags = ", ".join(f"{FOOT_SHORT[f]} {lag * 1000:+.1f} ms (r = {r:.3f})"
                      for f, (lag, r) in det["sync"].items())
     out += [f"- mocap/IMU synchronisation check (foot pitch rate, markers vs gyro; IMU − mocap "
@@ -784,9 +695,9 @@ def read_xio_times(src):
     """The "Time (s)" column of an x-io CSV, s."""
     with open(need_file(src)) as f:
         header = [h.strip().strip('"').lower() for h in f.readline().strip().split(",")]
-    if XIO_COLUMNS[0].lower() not in header:
-        raise Failure(f"{src}: missing column {XIO_COLUMNS[0]}")
-    col = header.index(XIO_COLUMNS[0].lower())
+    if XIO_TIME_COLUMN.lower() not in header:
+        raise Failure(f"{src}: missing column {XIO_TIME_COLUMN}")
+    col = header.index(XIO_TIME_COLUMN.lower())
     try:
         t = np.loadtxt(src, delimiter=",", skiprows=1, usecols=[col], ndmin=1)
     except ValueError as e:
@@ -841,8 +752,7 @@ def score_xio(args, ctx, key, name, run):
         "trajectory_time_steps_back": int(np.count_nonzero(np.diff(traj[:, 0]) < 0)),
         "counts": stride_counts([strides], [summary]),
     }
-    return res, {"summary": summary, "strides": strides, "traj": traj, "source": src,
-                 "note": run["note"], "converted": run["converted"]}
+    return res, {"summary": summary, "strides": strides, "traj": traj, "source": src}
 
 def best_heading_drift(p):
     """A diagnostic, not a correction: the heading drift, growing linearly with the distance
@@ -888,8 +798,7 @@ def report_xio(key, r, det):
          f"{fmt(r['closing_drift_error_mm'], '.0f')} mm"],
     ]
     out = [f"## x-io {title}: {os.path.basename(det['source'])}", "",
-           f"- `{det['summary']}`"] + ([f"- note: {det['note']}"] if det.get("note") else []) + [
-           "", md_table(["figure", "value"], rows), ""]
+           f"- `{det['summary']}`", "", md_table(["figure", "value"], rows), ""]
     if r["trajectory_rows"] != r["samples"] or r["trajectory_time_steps_back"]:
         out += [f"Note: the trajectory has {r['trajectory_rows']} rows for {r['samples']} "
                 f"samples; its time steps back {r['trajectory_time_steps_back']} time(s).", ""]
@@ -1096,8 +1005,7 @@ def evaluate_ipol(args, trials, runs):
     res["counts"] = stride_counts([runs[k]["strides"] for k in keys],
                                   [runs[k]["summary"] for k in keys])
     det = {"private": {k: res.pop(k) for k in [k for k in res if k.startswith("_")]},
-           "notes": [runs[k]["note"] for k in keys if runs[k]["note"]],
-           "converted": sum(1 for k in keys if runs[k]["converted"]), "runs": len(keys)}
+           "runs": len(keys)}
     return res, det
 
 
@@ -1105,12 +1013,8 @@ def report_ipol(r, det, args):
     out = ["## ipol-gait: 13 subjects, 76 trials, both feet (Xsens MTw, 100 Hz), annotated steps",
            "",
            f"- {det['runs']} recordings, each `gaitd-offline --input F "
-           f"{' '.join(UNIT_ARGS['ipol'])}`, time = PacketCounter / 100 s; "
-           + (f"{det['converted']} converted to gaitd's CSV" if det["converted"]
-              else "the originals read by gaitd-offline itself")]
-    out += [f"- note: {n}" for n in det["notes"][:5]]
-    if len(det["notes"]) > 5:
-        out.append(f"- … and {len(det['notes']) - 5} more such notes")
+           f"{' '.join(UNIT_ARGS['ipol'])}` (the original, read by gaitd-offline), "
+           "time = PacketCounter / 100 s"]
     out += [f"- matching window: [foot_off − {args.ipol_tolerance:g} s, foot_strike + "
             f"{args.ipol_tolerance:g} s] around the stride's motion midpoint", ""]
     reasons = ", ".join(f"{k} {v}" for k, v in r["matched_invalid_reasons"].items()) or "none"
@@ -1587,8 +1491,20 @@ def longest_run(mask):
     return best
 
 
+def write_gap_recording(path, imu, foot, drop, loss_pct, seed):
+    """Test data for the gap experiment: gaitmap's FOOT in gaitd's own CSV with a time column
+    (time_s = sample index / 204.8 Hz; deg/s, m/s2) and the samples of DROP left out."""
+    table = np.column_stack([imu["index"] / GAITMAP_RATE_HZ] + [imu[(foot, a)] for a in AXES])
+    with open(path, "w") as f:
+        f.write(GAP_CSV_HEADER + "\n")
+        f.write(f"# gaitmap imu_sample {foot}: time_s = index / 204.8 Hz, {loss_pct:g} % of "
+                f"the samples dropped (seed {seed}); gyro deg/s, acc m/s^2\n")
+        for row in table[~drop]:
+            f.write(",".join(repr(float(v)) for v in row) + "\n")
+
+
 def gap_run(ctx, gref, loss_pct, seed, foot):
-    """Write gaitmap's FOOT with a time column and loss_pct % of its samples dropped; run."""
+    """Write gaitmap's FOOT with loss_pct % of its samples dropped; run gaitd-offline on it."""
     imu = gref["imu"]
     n = imu["index"].size
     keep = math.ceil(GAITMAP_RATE_HZ)  # one second
@@ -1598,20 +1514,14 @@ def gap_run(ctx, gref, loss_pct, seed, foot):
             else np.zeros(n, dtype=bool))
     tag = f"gaps_{loss_pct:g}_{seed}_{foot}"
     path = os.path.join(ctx["workdir"], tag + ".csv")
-    table = np.column_stack([imu["index"] / GAITMAP_RATE_HZ] + [imu[(foot, a)] for a in AXES])
-    with open(path, "w") as f:
-        f.write(OFFLINE_HEADER + "\n")
-        f.write(f"# gaitmap imu_sample {foot}: time_s = index / 204.8 Hz, {loss_pct:g} % of "
-                f"the samples dropped (seed {seed}); gyro deg/s, acc m/s^2\n")
-        for row in table[~drop]:
-            f.write(",".join(repr(float(v)) for v in row) + "\n")
+    write_gap_recording(path, imu, foot, drop, loss_pct, seed)
     strides, _, summary = run_gaitd(
         ctx["binary"], ["--input", path, "--gyro-unit", "deg/s", "--accel-unit", "m/s2"],
         ctx["passthrough"], os.path.join(ctx["workdir"], tag + "_strides.jsonl"), path)
     return {"strides": strides, "early": [], "summary": summary.replace(ctx["workdir"] + os.sep, ""),
             "dropped": int(drop.sum()), "samples": n,
             "longest_gap_ms": (longest_run(drop) + 1) * 1000.0 / GAITMAP_RATE_HZ if drop.any()
-            else 1000.0 / GAITMAP_RATE_HZ, "converted": False, "note": None}
+            else 1000.0 / GAITMAP_RATE_HZ}
 
 
 def evaluate_gaps(args, ctx):
@@ -1757,18 +1667,15 @@ def main(argv):
     started = time.monotonic()
     try:
         src, binary, help_text = snapshot_binary(args.binary, workdir, args.wait)
-        reader = native_reader(help_text, args.convert)
+        require_reader(src, help_text)
         ctx = {"binary": binary, "workdir": workdir, "passthrough": args.passthrough,
-               "reader": reader, "jobs": args.jobs}
+               "jobs": args.jobs}
         built = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime(os.path.getmtime(binary)))
         commit = repo_commit()
         head = (f"- gaitd-offline: `{src}` (built {built}; repository at "
                 f"{commit or 'unknown commit'})\n"
                 f"- estimator arguments for every run: `{' '.join(args.passthrough) or '(none)'}`"
-                "\n- input: " + ("the original files, read by gaitd-offline (`--format`)"
-                                 if reader else "converted to gaitd's CSV by the script"
-                                 + (" (--convert)" if args.convert
-                                    else " (this gaitd-offline has no --format)")) + "\n")
+                "\n")
         if args.gaps:
             rows = evaluate_gaps(args, ctx)
             print(f"# gaitd: the gap experiment\n\n{head}")
@@ -1790,12 +1697,6 @@ def main(argv):
             trials = ipol_trials(args.ipol_dir)
             jobs.update(ipol_jobs(ctx, trials))
         runs = run_all(ctx, jobs)
-        refused = [r["note"] for r in runs.values() if r.get("note")]
-        if refused:
-            head += (f"- **the reader refused {len(refused)} of {len(runs)} originals; they were "
-                     f"converted instead** (the first: {refused[0]})\n")
-            print(f"{PROG}: warning: the reader refused {len(refused)} of {len(runs)} originals "
-                  f"(converted instead); the first: {refused[0]}", file=sys.stderr)
 
         summary, sections = {}, []
         gdet, xdets, idet = None, {}, None
@@ -1820,7 +1721,6 @@ def main(argv):
         summary["gaitd_offline"] = src
         summary["commit"] = commit
         summary["passthrough"] = args.passthrough
-        summary["input"] = "original" if reader else "converted"
         summary["anchors"] = ANCHORS
         print(f"{PROG}: {len(jobs)} gaitd-offline runs, {time.monotonic() - started:.1f} s",
               file=sys.stderr)
