@@ -76,9 +76,11 @@ line naming it).
    - Walked distance per 10 m leg: leg 1 = the valid strides whose motion midpoint lies in
      [TrialBoundaries[0], UTurnBoundaries[0]], leg 2 = in [UTurnBoundaries[1],
      TrialBoundaries[1]]; per foot and leg the sum of length_m (0 m when there is none).
-     Over all legs: median, 5th percentile, min, the number below 8 m. Left against right:
-     |L - R| / mean(L, R) per trial and leg (legs where both are 0 left out): median and 95th
-     percentile, %.
+     Over all legs: median, 5th percentile, min, the number below 8 m. Left against right
+     over the trial (the goal's figure; both feet stand side by side before and after it):
+     |L - R| / mean(L, R) of each foot's sum of valid length_m over the recording, median and
+     95th percentile over the trials, %; also per trial and leg (legs where both are 0 left
+     out), without a goal (a leg's end is no common moment of both feet).
    - U-turn heading: per foot, the sum of heading_change_deg of every stride (valid or not)
      whose motion midpoint lies in [UTurnBoundaries[0] - 1 s, UTurnBoundaries[1] + 1 s];
      error = | |sum| - 180 deg |; median and 95th percentile.
@@ -1055,6 +1057,9 @@ def report_ipol(r, det, args):
          f"{fmt(r['legs_median_m'], '.2f')} / {fmt(r['legs_p5_m'], '.2f')} / "
          f"{fmt(r['legs_min_m'], '.2f')} (n = {r['legs']})"],
         [f"legs below {IPOL_SHORT_LEG_M:g} m", r["legs_below_8m"]],
+        ["left vs right over the trial, \\|L−R\\| / mean: median / 95th percentile, %",
+         f"{fmt(r['lr_trial_median_pct'], '.2f')} / {fmt(r['lr_trial_p95_pct'], '.2f')} "
+         f"(n = {r['lr_trial_pairs']})"],
         ["left vs right per leg, \\|L−R\\| / mean: median / 95th percentile, %",
          f"{fmt(r['lr_diff_median_pct'], '.2f')} / {fmt(r['lr_diff_p95_pct'], '.2f')} "
          f"(n = {r['lr_pairs']})"],
