@@ -14,43 +14,20 @@ constexpr double kLandingLobe = 0.01;
 
 }  // namespace
 
-GaitEventTimes GaitEventFinder::find(double not_before, double not_after) {
-  GaitEventTimes ev;
-  const std::size_t n = t_.size();
-  if (n < 5)
-    return ev;
-  // The medio-lateral axis: the principal axis of the rate over the stride.
-  Eigen::Matrix3d c = Eigen::Matrix3d::Zero();
-  for (const Eigen::Vector3d& w : w_)
-    c.selfadjointView<Eigen::Lower>().rankUpdate(w);
-  c = c.selfadjointView<Eigen::Lower>();
+bool GaitEventFinder::principal_axis(const Eigen::Matrix<double, 6, 1>& c6, Eigen::Vector3d& u) {
+  Eigen::Matrix3d c;
+  c << c6[0], c6[1], c6[2], c6[1], c6[3], c6[4], c6[2], c6[4], c6[5];
   if (!c.allFinite() || c.trace() <= 0.0)
-    return ev;
+    return false;
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
   eig.computeDirect(c);
-  const Eigen::Vector3d u = eig.eigenvectors().col(2);  // eigenvalues in increasing order
-  wm_.resize(n);
-  for (std::size_t k = 0; k < n; ++k)
-    wm_[k] = u.dot(w_[k]);
+  u = eig.eigenvectors().col(2);  // eigenvalues in increasing order
+  return u.allFinite();
+}
 
-  // Lobes: runs of one sign, with their areas ∫ |ω_ml| dt and the foot's travel over them.
-  lobes_.clear();
-  std::size_t lo = 0;
-  double area = 0.0;
-  auto close = [&](std::size_t hi) {
-    const std::size_t end = std::min(hi + 1, n - 1);
-    lobes_.push_back({lo, hi, area, (p_[end] - p_[lo]).norm()});
-  };
-  for (std::size_t k = 0; k < n; ++k) {
-    const double dt = 0.5 * (t_[std::min(k + 1, n - 1)] - t_[k == 0 ? 0 : k - 1]);
-    if (k > lo && (wm_[k] >= 0.0) != (wm_[lo] >= 0.0)) {
-      close(k - 1);
-      lo = k;
-      area = 0.0;
-    }
-    area += std::abs(wm_[k]) * dt;
-  }
-  close(n - 1);
+GaitEventTimes GaitEventFinder::events(double not_before, double not_after) {
+  GaitEventTimes ev;
+  const std::size_t n = t_.size();
   std::size_t swing = 0;
   for (std::size_t i = 1; i < lobes_.size(); ++i) {
     if (lobes_[i].travel > lobes_[swing].travel)

@@ -81,8 +81,8 @@ ShoeDetector::ShoeDetector(const ShoeDetectorSettings& s, double rate_hz) : s_(s
   if (s_.adaptive) {
     // Blocks of about 0.1 s: the levels move in steps of a block, a small part of a stride.
     block_len_ = static_cast<std::size_t>(std::max(1.0, std::round(0.1 * rate_hz)));
-    blocks_ = static_cast<std::size_t>(
-        std::max(1.0, std::ceil(s_.adaptive_horizon_s * rate_hz / static_cast<double>(block_len_))));
+    blocks_ = static_cast<std::size_t>(std::max(
+        1.0, std::ceil(s_.adaptive_horizon_s * rate_hz / static_cast<double>(block_len_))));
     ring_min_.assign(blocks_, 0.0);
     ring_max_.assign(blocks_, 0.0);
     work_.reserve(blocks_);
@@ -100,6 +100,10 @@ void ShoeDetector::end_block() {
   const bool quiet = block_max_ < 2.0 * s_.gamma;
   quiet_run_ = quiet ? quiet_run_ + 1 : 0;
   if (finite && quiet_run_ <= 3) {
+    // work_ holds the ring's minima in order: the oldest out, the new one in.
+    if (blocks_full_ == blocks_)
+      work_.erase(std::lower_bound(work_.begin(), work_.end(), ring_min_[block_next_]));
+    work_.insert(std::upper_bound(work_.begin(), work_.end(), block_min_), block_min_);
     ring_min_[block_next_] = block_min_;
     ring_max_[block_next_] = block_max_;
     block_next_ = block_next_ + 1 == blocks_ ? 0 : block_next_ + 1;
@@ -112,15 +116,11 @@ void ShoeDetector::end_block() {
   // that starts in the middle of a swing): γ.
   if (2 * blocks_full_ < blocks_ || quiet_run_ > 3)
     return;
-  work_.assign(ring_min_.begin(), ring_min_.begin() + static_cast<std::ptrdiff_t>(blocks_full_));
   double lw = 0.0;
   for (std::size_t i = 0; i < blocks_full_; ++i)
     lw = std::max(lw, ring_max_[i]);
-  const auto lo = std::min_element(work_.begin(), work_.end());
-  const double l_min = *lo;
-  const auto q = work_.begin() + static_cast<std::ptrdiff_t>(blocks_full_ / 4);
-  std::nth_element(work_.begin(), q, work_.end());
-  gamma_k_ = std::max(s_.gamma, std::min(s_.adaptive_factor * *q, std::sqrt(l_min * lw)));
+  const double l_min = work_.front(), l_s = work_[blocks_full_ / 4];
+  gamma_k_ = std::max(s_.gamma, std::min(s_.adaptive_factor * l_s, std::sqrt(l_min * lw)));
 }
 
 void ShoeDetector::set_gyro_bias(const Eigen::Vector3d& b) {

@@ -131,6 +131,7 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
     detector_ = ShoeDetector(s_.shoe_detector, s_.rate_hz);
   }
   gap_step_s_ = 1.5 / s_.rate_hz;
+  half_period_s_ = 0.5 / s_.rate_hz;
   min_still_n_ = samples_for(s_.min_still_s, s_.rate_hz);
   min_motion_n_ = samples_for(s_.min_motion_s, s_.rate_hz);
   settle_n_ = std::min<std::size_t>(static_cast<std::size_t>(std::round(s_.settle_s * s_.rate_hz)),
@@ -250,7 +251,7 @@ void StrideEstimator::check_sample(ImuSample& s) {
         counters_.samples_lost += s.lost;
       }
     }
-    if (dt >= 0.5 / s_.rate_hz)
+    if (dt >= half_period_s_)
       short_steps_ = 0;
     else
       ++short_steps_;
@@ -770,10 +771,13 @@ void StrideEstimator::make_early(std::size_t onset) {
 // the rate less the bias subtracted in the interval and the positions p_at of end_interval.
 template <class PositionAt>
 GaitEventTimes StrideEstimator::stride_events(std::size_t from, std::size_t to, PositionAt&& p_at) {
-  events_.clear();
-  for (std::size_t k = from; k <= to; ++k)
-    events_.add(seg_[k].s.t_s, seg_[k].s.omega_b - b_int_, p_at(k).template head<2>());
-  return events_.find(seg_[from].s.t_s, seg_[to].s.t_s);
+  const Buffered* const seg = seg_.data() + from;
+  const Eigen::Vector3d b = b_int_;
+  return events_.find(
+      to - from + 1, [&](std::size_t j) { return seg[j].s.t_s; },
+      [&](std::size_t j) { return Eigen::Vector3d(seg[j].s.omega_b - b); },
+      [&](std::size_t j) { return Eigen::Vector2d(p_at(from + j).template head<2>()); },
+      seg[0].s.t_s, seg[to - from].s.t_s);
 }
 
 // The error quaternion of an interval ending at k = m (end_interval, make_early), with f_r =
@@ -825,7 +829,7 @@ void StrideEstimator::drop_interval() {
   r.samples_lost = seg_lost_;
   last_ic_t_ = kNaN;  // the next stride follows a realignment: no IC before it is known
   last_end_t_ = kNaN;
-  fold_.on = false;   // nor a shuffle before it
+  fold_.on = false;  // nor a shuffle before it
   r.n_samples = static_cast<std::uint32_t>(seg_.size());
   out_strides_.push_back(r);
   heading_src_ = seg_.back().q;
@@ -987,7 +991,7 @@ void StrideEstimator::end_interval(std::size_t onset) {
           fold_.on = true;
           fold_.t_start = stance_onset_t_;
           fold_.yaw = s_.stance_alignment == StanceAlignment::kTracked ? stance_onset_yaw_
-                                                                        : yaw_of(qu_at(bd.start));
+                                                                       : yaw_of(qu_at(bd.start));
         }
         fold_.d += d;
         fold_.reasons |= seg_reasons_;

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include <Eigen/Geometry>
 
@@ -26,7 +27,9 @@ struct Stride {
 };
 
 GaitEventTimes find(const Stride& st, GaitEventFinder& f) {
-  f.clear();
+  std::vector<double> ts;
+  std::vector<Eigen::Vector3d> ws;
+  std::vector<Eigen::Vector2d> p;
   const Eigen::Vector3d u = st.ml.normalized();
   const int n = static_cast<int>(1.2 * st.rate);
   for (int k = 0; k <= n; ++k) {
@@ -44,9 +47,13 @@ GaitEventTimes find(const Stride& st, GaitEventFinder& f) {
     double x = 0.0;  // the foot travels during the swing only
     if (t >= 0.35)
       x = t >= 0.8 ? 1.2 : 1.2 * (t - 0.35) / 0.45;
-    f.add(t, w * u, Eigen::Vector2d(x, 0.0));
+    ts.push_back(t);
+    ws.push_back(w * u);
+    p.emplace_back(x, 0.0);
   }
-  return f.find(0.0, 1.2);
+  return f.find(
+      ts.size(), [&](std::size_t k) { return ts[k]; }, [&](std::size_t k) { return ws[k]; },
+      [&](std::size_t k) { return p[k]; }, 0.0, 1.2);
 }
 
 TEST(GaitEventFinder, EventsOfAThreeLobeStride) {
@@ -98,16 +105,18 @@ TEST(GaitEventFinder, VibrationAtTheContactsIsLookedPast) {
 
 TEST(GaitEventFinder, NoEventsWithoutAMotion) {
   GaitEventFinder f;
-  for (int k = 0; k < 100; ++k)
-    f.add(k / 100.0, Eigen::Vector3d::Zero(), Eigen::Vector2d::Zero());
-  const GaitEventTimes ev = f.find(0.0, 1.0);
+  auto time = [](std::size_t k) { return static_cast<double>(k) / 100.0; };
+  auto still = [](std::size_t) { return Eigen::Vector2d(0.0, 0.0); };
+  const GaitEventTimes ev = f.find(
+      100, time, [](std::size_t) { return Eigen::Vector3d(0, 0, 0); }, still, 0.0, 1.0);
   EXPECT_TRUE(std::isnan(ev.t_fc_s));
   EXPECT_TRUE(std::isnan(ev.t_ic_s));
-  f.clear();
-  f.add(0.0, Eigen::Vector3d(std::nan(""), 0, 0), Eigen::Vector2d::Zero());
-  for (int k = 1; k < 100; ++k)
-    f.add(k / 100.0, Eigen::Vector3d(0, 1, 0), Eigen::Vector2d::Zero());
-  const GaitEventTimes bad = f.find(0.0, 1.0);
+  const GaitEventTimes bad = f.find(
+      100, time,
+      [](std::size_t k) {
+        return k == 0 ? Eigen::Vector3d(std::nan(""), 0, 0) : Eigen::Vector3d(0, 1, 0);
+      },
+      still, 0.0, 1.0);
   EXPECT_TRUE(std::isnan(bad.t_fc_s));
   EXPECT_TRUE(std::isnan(bad.t_ic_s));
 }

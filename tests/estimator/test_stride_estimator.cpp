@@ -601,9 +601,8 @@ TEST(BadData, FlagsBecomeReasons) {
     std::uint32_t flag;
     const char* reason;
   };
-  for (const C c :
-       {C{kSaturated, "saturated"}, C{kTempOutOfRange, "temperature_out_of_range"},
-        C{kMissingChannel, "bad_sample"}}) {
+  for (const C c : {C{kSaturated, "saturated"}, C{kTempOutOfRange, "temperature_out_of_range"},
+                    C{kMissingChannel, "bad_sample"}}) {
     const Fed f = feed_mutated([&](std::size_t, ImuSample& s) {
       if (std::abs(s.t_s - t_bad) < 1e-6)
         s.flags |= c.flag;
@@ -670,8 +669,7 @@ TEST(BadData, LostSamplesAreBridged) {
         EXPECT_EQ(s.samples_lost, n_lost) << what;
         EXPECT_LE(s.t_start_s, t_bad) << what;
         EXPECT_GE(s.t_end_s, t_bad) << what;
-        EXPECT_NEAR(s.length_m, clean.strides[i].length_m, lost_s <= 0.05 ? 0.01 : 0.13)
-            << what;
+        EXPECT_NEAR(s.length_m, clean.strides[i].length_m, lost_s <= 0.05 ? 0.01 : 0.13) << what;
       } else {
         EXPECT_EQ(s.samples_lost, 0u) << what;
         EXPECT_NEAR(s.length_m, clean.strides[i].length_m, 1e-6) << what;

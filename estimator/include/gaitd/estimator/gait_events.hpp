@@ -38,28 +38,60 @@ struct GaitEventTimes {
 
 class GaitEventFinder {
  public:
-  // The samples of one stride, in order, from before its heel-off to its foot-flat.
-  void clear() {
-    t_.clear();
-    w_.clear();
-    p_.clear();
-  }
   void reserve(std::size_t n) {
-    t_.reserve(n);
-    w_.reserve(n);
-    p_.reserve(n);
     wm_.reserve(n);
+    t_.reserve(n);
   }
-  // A sample: its time, rate in B and the foot's horizontal position (in R, any origin).
-  void add(double t_s, const Eigen::Vector3d& omega_b, const Eigen::Vector2d& p_xy) {
-    t_.push_back(t_s);
-    w_.push_back(omega_b);
-    p_.push_back(p_xy);
+  // The events of one stride of n samples, in order, from before its heel-off to its
+  // foot-flat: t_at(k) is the k-th sample's time, w_at(k) its rate in B, p_xy(k) the foot's
+  // horizontal position there (in R, any origin; read at the lobes' ends only). The samples
+  // are read where the caller keeps them (twice: Σ ω ωᵀ, then ω_ml). `not_before` and
+  // `not_after` bound where the events may lie (an event found outside is NaN).
+  template <class TimeAt, class RateAt, class PositionAt>
+  GaitEventTimes find(std::size_t n, TimeAt&& t_at, RateAt&& w_at, PositionAt&& p_xy,
+                      double not_before, double not_after) {
+    if (n < 5)
+      return {};
+    Eigen::Matrix<double, 6, 1> c = Eigen::Matrix<double, 6, 1>::Zero();
+    for (std::size_t k = 0; k < n; ++k) {
+      const Eigen::Vector3d w = w_at(k);
+      c += Eigen::Matrix<double, 6, 1>(w.x() * w.x(), w.y() * w.x(), w.z() * w.x(), w.y() * w.y(),
+                                       w.z() * w.y(), w.z() * w.z());
+    }
+    Eigen::Vector3d u;
+    if (!principal_axis(c, u))
+      return {};
+    // ω_ml and its lobes, runs of one sign with their areas ∫ |ω_ml| dt, in one pass.
+    wm_.resize(n);
+    t_.resize(n);
+    lobes_.clear();
+    std::size_t lo = 0;
+    double area = 0.0, t_prev = t_at(0), t_cur = t_prev;
+    bool positive = true;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double x = u.dot(w_at(k));
+      const double t_next = k + 1 < n ? t_at(k + 1) : t_cur;
+      wm_[k] = x;
+      t_[k] = t_cur;
+      if (k == 0) {
+        positive = x >= 0.0;
+      } else if ((x >= 0.0) != positive) {
+        lobes_.push_back({lo, k - 1, area, 0.0});
+        lo = k;
+        area = 0.0;
+        positive = !positive;
+      }
+      area += std::abs(x) * (0.5 * (t_next - t_prev));
+      t_prev = t_cur;
+      t_cur = t_next;
+    }
+    lobes_.push_back({lo, n - 1, area, 0.0});
+    for (Lobe& l : lobes_) {
+      const Eigen::Vector2d d = p_xy(std::min(l.hi + 1, n - 1)) - p_xy(l.lo);
+      l.travel = d.norm();
+    }
+    return events(not_before, not_after);
   }
-  std::size_t size() const { return t_.size(); }
-  // The events among the samples added; `not_before` and `not_after` bound where they may
-  // lie (an event found outside is NaN).
-  GaitEventTimes find(double not_before, double not_after);
 
  private:
   struct Lobe {
@@ -67,10 +99,12 @@ class GaitEventFinder {
     double area;         // ∫ |ω_ml| dt over it, rad
     double travel;       // horizontal displacement of the foot over it, m
   };
-  std::vector<double> t_;
-  std::vector<Eigen::Vector3d> w_;
-  std::vector<Eigen::Vector2d> p_;
-  std::vector<double> wm_;
+  // u: the eigenvector of Σ ω ωᵀ (lower triangle in c) with the largest eigenvalue; false
+  // when there is no motion.
+  static bool principal_axis(const Eigen::Matrix<double, 6, 1>& c, Eigen::Vector3d& u);
+  GaitEventTimes events(double not_before, double not_after);
+  std::vector<double> wm_;  // ω_ml, rad/s
+  std::vector<double> t_;   // the samples' times, s
   std::vector<Lobe> lobes_;
 };
 

@@ -71,12 +71,12 @@ struct GyroDetectorSettings {
 };
 
 struct ShoeDetectorSettings {
-  double window_s = 0.05;         // W in seconds (rounded to an odd number of samples ≥ 3)
-  double sigma_accel_mps2 = 1.0;  // σ_a: accelerometer deviation tolerated, m/s²
-  double sigma_gyro_radps = 0.6;  // σ_ω: rate tolerated, rad/s (34 °/s)
-  double gamma = 1.0;             // γ: threshold on T_k (the floor of the adaptive one)
-  double gravity_mps2 = 9.81;     // g, m/s²
-  bool adaptive = true;           // adapt γ to the recording's foot-flat level (above)
+  double window_s = 0.05;           // W in seconds (rounded to an odd number of samples ≥ 3)
+  double sigma_accel_mps2 = 1.0;    // σ_a: accelerometer deviation tolerated, m/s²
+  double sigma_gyro_radps = 0.6;    // σ_ω: rate tolerated, rad/s (34 °/s)
+  double gamma = 1.0;               // γ: threshold on T_k (the floor of the adaptive one)
+  double gravity_mps2 = 9.81;       // g, m/s²
+  bool adaptive = true;             // adapt γ to the recording's foot-flat level (above)
   double adaptive_horizon_s = 2.0;  // memory of the levels L_s and L_w, s
   double adaptive_factor = 4.0;     // c: the threshold over the foot-flat floor L_s
   std::string validate() const;
@@ -175,7 +175,8 @@ class ShoeDetector {
   std::size_t block_len_ = 1, block_n_ = 0, blocks_ = 1, block_next_ = 0, blocks_full_ = 0;
   std::size_t quiet_run_ = 0;  // consecutive quiet blocks
   double block_min_ = 0.0, block_max_ = 0.0;
-  std::vector<double> ring_min_, ring_max_, work_;
+  std::vector<double> ring_min_, ring_max_;
+  std::vector<double> work_;  // ring_min_'s values in increasing order
 };
 
 }  // namespace gaitd::est

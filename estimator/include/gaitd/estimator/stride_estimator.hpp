@@ -83,26 +83,26 @@ struct EstimatorSettings {
   // foot-flat shorter than early_still_s, or early_still_s >= end_still_s), nor with
   // cycles_per_update = 2.
   double early_still_s = 0.06;
-  double settle_s = 0.025;         // foot-flat samples left out of the accelerometer means
-                                   // after a detected onset (the foot may still settle);
-                                   // must be shorter than min_still_s
-  double preroll_s = 0.025;        // the integration starts this long before the detected
-                                   // heel-off (the foot may start moving before the
-                                   // detector says so)
-  double min_motion_s = 0.10;      // a motion shorter than this is ignored (noise)
-  double min_swing_s = 0.20;       // a stride whose motion is shorter is invalid (too short)
+  double settle_s = 0.025;     // foot-flat samples left out of the accelerometer means
+                               // after a detected onset (the foot may still settle);
+                               // must be shorter than min_still_s
+  double preroll_s = 0.025;    // the integration starts this long before the detected
+                               // heel-off (the foot may start moving before the
+                               // detector says so)
+  double min_motion_s = 0.10;  // a motion shorter than this is ignored (noise)
+  double min_swing_s = 0.20;   // a stride whose motion is shorter is invalid (too short)
   // A motion that neither moves the foot min_stride_m (horizontally, between the two
   // foot-flats) nor lifts it shuffle_max_lift_m is a shuffle, not a stride: a weight shift, a
   // foot slid or turned on the spot. A step lifts the foot; a shuffle does not. It is
   // integrated like any other (the trajectory goes on through it) and counted
   // (EstimatorCounters::shuffles), but not reported: it is folded into the stride that
   // follows it, whose start, heading change and displacement then run from the foot-flat
-  // before the shuffle (a shuffle is part of the stance, like a turn on the stance foot). Not with cycles_per_update = 2, nor for a motion
-  // whose early estimate was announced (its stride follows, whatever its length). min_stride_m
-  // = 0: every motion is a stride.
+  // before the shuffle (a shuffle is part of the stance, like a turn on the stance foot). Not with
+  // cycles_per_update = 2, nor for a motion whose early estimate was announced (its stride follows,
+  // whatever its length). min_stride_m = 0: every motion is a stride.
   double min_stride_m = 0.10;
   double shuffle_max_lift_m = 0.015;
-  double max_swing_s = 2.50;       // longer motion: dropped as invalid, re-align (bounds memory)
+  double max_swing_s = 2.50;  // longer motion: dropped as invalid, re-align (bounds memory)
   // Packet loss: a time step longer than 1.5 nominal periods is a gap of round(dt × rate) - 1
   // lost samples. Up to max_sample_gap_s it is bridged: integrated across with the rate and
   // the specific force interpolated linearly over it (what the trapezoidal steps of eqs. 3
@@ -110,10 +110,10 @@ struct EstimatorSettings {
   // a time jump, and the stride invalid. A sensor counter gap (kCounterGap) is bridged the
   // same way when the time step is within the bound.
   double max_sample_gap_s = 0.15;
-  bool midpoint_rate = true;       // propagate with the mean rate of the two samples
-                                   // bounding each step (second order); false = the
-                                   // paper's ω_k held over [t_k, t_k+1] (eq. 3 as written)
-  bool emit_trajectory = false;    // produce corrected attitude and position per sample
+  bool midpoint_rate = true;     // propagate with the mean rate of the two samples
+                                 // bounding each step (second order); false = the
+                                 // paper's ω_k held over [t_k, t_k+1] (eq. 3 as written)
+  bool emit_trajectory = false;  // produce corrected attitude and position per sample
 
   // Stance estimate of the gyro bias (proposed in the paper's §4, after Williamson and
   // Andrews 2001): while the foot is flat its true rate is zero, so at each heel-off the mean
@@ -359,9 +359,10 @@ class StrideEstimator {
   bool have_prev_ = false;
   double prev_t_ = 0.0;
   double gap_step_s_ = 0.0;  // a step longer than this (1.5 nominal periods) lost samples
+  double half_period_s_ = 0.0;
   std::uint32_t short_steps_ = 0;  // steps under half a period since the last full one
-  double back_t_ = 0.0;        // the time of the last sample that went backwards, s
-  bool back_pending_ = false;  // that sample was the previous one
+  double back_t_ = 0.0;            // the time of the last sample that went backwards, s
+  bool back_pending_ = false;      // that sample was the previous one
   Eigen::Vector3d last_good_omega_{0, 0, 0};
   Eigen::Vector3d last_good_f_{0, 0, 0};
   std::uint64_t next_index_ = 0;
