@@ -179,7 +179,7 @@ TEST(ConfigExample, ParsesWithTheDocumentedDefaults) {
   expect_default_daemon(c);
   expect_default_estimator(c.estimator);
   expect_feet(c);
-  EXPECT_EQ(c.sensors[0].line, 138U);  // its [[sensor]] header
+  EXPECT_EQ(c.sensors[0].line, 148U);  // its [[sensor]] header
 }
 
 // Every "#key = value" line of the example, uncommented, gives the same configuration: the
