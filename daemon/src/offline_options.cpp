@@ -425,9 +425,10 @@ class Parser {
     setting("--max-gap", &s.max_sample_gap_s, 1.0, "s",
             "Lost samples up to this long are bridged (the stride kept, noted \"gap\"); a larger "
             "step between time stamps is a time jump (the stride is invalid), s");
-    setting("--min-stride", &s.min_stride_m, 1.0, "m",
-            "A motion that moves the foot less than this and lifts it less than --shuffle-lift is a "
-            "shuffle, not a stride (counted, not reported), m");
+    setting(
+        "--min-stride", &s.min_stride_m, 1.0, "m",
+        "A motion that moves the foot less than this and lifts it less than --shuffle-lift is a "
+        "shuffle, not a stride (counted, not reported), m");
     setting("--shuffle-lift", &s.shuffle_max_lift_m, 1.0, "m",
             "See --min-stride: a motion that lifts the foot this high is a stride, m");
     setting("--settle", &s.settle_s, 1.0, "s",
