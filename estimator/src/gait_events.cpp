@@ -25,6 +25,14 @@ bool GaitEventFinder::principal_axis(const Eigen::Matrix<double, 6, 1>& c6, Eige
   return u.allFinite();
 }
 
+// Where ω_ml crosses zero between samples k and k + 1 (of opposite signs), by linear
+// interpolation.
+double GaitEventFinder::crossing_after(std::size_t k) const {
+  const double a = wm_[k], b = wm_[k + 1];
+  const double f = a != b ? a / (a - b) : 0.5;
+  return t_[k] + f * (t_[k + 1] - t_[k]);
+}
+
 GaitEventTimes GaitEventFinder::events(double not_before, double not_after) {
   GaitEventTimes ev;
   const std::size_t n = t_.size();
@@ -63,11 +71,8 @@ GaitEventTimes GaitEventFinder::events(double not_before, double not_after) {
     }
     // Toe-off comes as the push-off rate falls: halfway from its peak to the lobe's end (the
     // zero crossing after p.hi), where the swing's rotation begins.
-    if (p.hi + 1 < n) {
-      const double a = wm_[p.hi], b = wm_[p.hi + 1];
-      const double f = a != b ? a / (a - b) : 0.5;
-      t = 0.5 * (t + t_[p.hi] + f * (t_[p.hi + 1] - t_[p.hi]));
-    }
+    if (p.hi + 1 < n)
+      t = 0.5 * (t + crossing_after(p.hi));
     ev.t_fc_s = t;
     break;
   }
@@ -76,10 +81,7 @@ GaitEventTimes GaitEventFinder::events(double not_before, double not_after) {
   for (std::size_t i = swing + 1; i < lobes_.size(); ++i) {
     if ((i - swing) % 2 == 0 || lobes_[i].area < kLandingLobe * swing_area)
       continue;
-    const std::size_t j = lobes_[i].lo;  // wm_[j - 1] and wm_[j] differ in sign
-    const double a = wm_[j - 1], b = wm_[j];
-    const double f = a != b ? a / (a - b) : 0.5;
-    ev.t_ic_s = t_[j - 1] + f * (t_[j] - t_[j - 1]);
+    ev.t_ic_s = crossing_after(lobes_[i].lo - 1);  // the lobe before it ends there
     break;
   }
   if (!(ev.t_fc_s >= not_before && ev.t_fc_s <= not_after))

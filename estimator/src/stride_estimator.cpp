@@ -322,8 +322,6 @@ void StrideEstimator::process_outside_motion(const ImuSample& sample, std::uint6
         begin_stance(candidate_.front().s, candidate_.front().index, true);
         for (std::size_t i = 1; i < candidate_.size(); ++i)
           add_to_stance(candidate_[i].s, candidate_[i].index, true);
-        last_ff_t_ = candidate_.front().s.t_s;
-        ++counters_.foot_flats;
         candidate_.clear();
         state_ = State::kStance;
       }
@@ -352,6 +350,7 @@ void StrideEstimator::begin_stance(const ImuSample& s, std::uint64_t index, bool
   rest_count_ = 0;
   recent_.clear();
   stance_onset_t_ = s.t_s;
+  ++counters_.foot_flats;
   stance_reasons_ = 0;
   stance_notes_ = 0;
   stance_lost_ = 0;
@@ -1101,8 +1100,6 @@ void StrideEstimator::end_interval(std::size_t onset) {
   stance_reasons_ = 0;  // they were counted in this interval
   stance_notes_ = 0;
   stance_lost_ = 0;
-  last_ff_t_ = seg_[onset].s.t_s;
-  ++counters_.foot_flats;
   seg_.clear();
   state_ = State::kStance;
 }

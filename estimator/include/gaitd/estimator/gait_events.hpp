@@ -103,6 +103,7 @@ class GaitEventFinder {
   // when there is no motion.
   static bool principal_axis(const Eigen::Matrix<double, 6, 1>& c, Eigen::Vector3d& u);
   GaitEventTimes events(double not_before, double not_after);
+  double crossing_after(std::size_t k) const;
   std::vector<double> wm_;  // ω_ml, rad/s
   std::vector<double> t_;   // the samples' times, s
   std::vector<Lobe> lobes_;

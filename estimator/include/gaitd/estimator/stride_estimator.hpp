@@ -271,7 +271,7 @@ class StrideEstimator {
   // The onset of the newest foot-flat, s (NaN before the first), and the time of the newest
   // sample checked, s (NaN before the first): a caller tells "walking, but no foot-flat
   // found for a long time" from them (the detector cannot see this unit's foot-flats).
-  double last_foot_flat_t_s() const { return last_ff_t_; }
+  double last_foot_flat_t_s() const { return counters_.foot_flats > 0 ? stance_onset_t_ : kNaN; }
   double last_sample_t_s() const { return have_prev_ ? prev_t_ : kNaN; }
 
   // The gyro bias subtracted from the rate (stance_bias), in B, rad/s; zero until a
@@ -484,7 +484,6 @@ class StrideEstimator {
   // t_end_s), for the next stride's t_pre_ic_s.
   GaitEventFinder events_;
   double last_ic_t_ = kNaN;
-  double last_ff_t_ = kNaN;  // onset of the newest foot-flat, s
   // Shuffles since the last stride, folded into the next one: from the onset of the
   // foot-flat before the first of them, its heading, their displacement, reasons and notes.
   struct Fold {
