@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "gaitd/estimator/simulation.hpp"
+#include "test_recordings.hpp"
 #include "tool_test.hpp"
 
 namespace {
@@ -33,11 +34,6 @@ class GaitdOffline : public gaitd::test::ToolTest {
  protected:
   GaitdOffline() : ToolTest("gaitd_offline") {}
 
-  fs::path write(const std::string& name, const std::string& text) const {
-    std::ofstream(file(name), std::ios::binary) << text;
-    return file(name);
-  }
-
   // Runs gaitd-offline with args (a shell word list), capturing stdout and stderr.
   Result run(const std::string& args, const std::string& stdin_from = "") const {
     std::string cmd = std::string("'") + GAITD_OFFLINE_EXE + "' " + args;
@@ -45,8 +41,6 @@ class GaitdOffline : public gaitd::test::ToolTest {
       cmd += " <'" + stdin_from + "'";
     return run_shell(cmd);
   }
-
-  std::string quoted(const fs::path& p) const { return "'" + p.string() + "'"; }
 };
 
 std::vector<nlohmann::json> strides_of(const std::string& jsonl) {
@@ -195,20 +189,7 @@ TEST_F(GaitdOffline, UnitFlags) {
   EXPECT_THAT(si.err, HasSubstr("(--rate)"));
 }
 
-// A unit at 200 Hz (rad/s, m/s²): still for still_s, then turning at 3 rad/s about its Y axis
-// for spin_s (the foot-flat detector sees motion all along: no foot-flat), then still_after_s
-// still again.
-std::string spinning_csv(double still_s, double spin_s, double still_after_s) {
-  std::ostringstream o;
-  o << "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z\n";
-  const int n = static_cast<int>(std::lround((still_s + spin_s + still_after_s) * 200.0));
-  for (int k = 0; k < n; ++k) {
-    const double t = k / 200.0;
-    const bool spin = t >= still_s && t < still_s + spin_s;
-    o << t << ",0," << (spin ? 3 : 0) << ",0,0,0,9.81\n";
-  }
-  return o.str();
-}
+using gaitd::test::spinning_csv;
 
 // Issue 26: a recording that moves but shows no foot-flat says so in words, on a line of its
 // own before the summary line (which stays the last); a still one says why it has no stride,

@@ -30,16 +30,9 @@ class OfflineFormats : public gaitd::test::ToolTest {
  protected:
   OfflineFormats() : ToolTest("gaitd_offline_formats") {}
 
-  fs::path write(const std::string& name, const std::string& text) const {
-    std::ofstream(file(name), std::ios::binary) << text;
-    return file(name);
-  }
-
   Result run(const std::string& args) const {
     return run_shell(std::string("'") + GAITD_OFFLINE_EXE + "' " + args);
   }
-
-  static std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
 
   // The strides of `args`, which must succeed.
   std::string strides(const std::string& args) const {

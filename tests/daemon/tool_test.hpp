@@ -50,6 +50,15 @@ class ToolTest : public ::testing::Test {
 
   std::filesystem::path file(const std::string& name) const { return dir_ / name; }
 
+  // Writes `text` to the file `name` in the directory, as it is; returns its path.
+  std::filesystem::path write(const std::string& name, const std::string& text) const {
+    std::ofstream(file(name), std::ios::binary) << text;
+    return file(name);
+  }
+
+  // A path as one shell word.
+  static std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+
   // Runs `command` (a shell command line) with stdout and stderr captured into the directory.
   ToolResult run_shell(const std::string& command) const {
     const std::filesystem::path out = file("stdout.txt"), err = file("stderr.txt");
