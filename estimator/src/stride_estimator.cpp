@@ -16,36 +16,6 @@ std::size_t samples_for(double seconds, double rate_hz) {
   return static_cast<std::size_t>(std::max(1.0, std::round(seconds * rate_hz)));
 }
 
-// Stride reasons implied by sample flags.
-std::uint32_t reasons_of(std::uint32_t flags) {
-  if (flags == kSampleOk)
-    return 0;
-  std::uint32_t r = 0;
-  if ((flags & kSaturated) != 0)
-    r |= kSensorSaturated;
-  if ((flags & (kCounterGap | kGap)) == kCounterGap)  // a counter gap not bridged
-    r |= kSampleCounterGap;
-  if ((flags & kTempOutOfRange) != 0)
-    r |= kTemperatureOutOfRange;
-  if ((flags & kTempUnknown) != 0)
-    r |= kTemperatureUnknown;
-  if ((flags & (kNonFinite | kMissingChannel | kImplausible)) != 0)
-    r |= kBadSample;
-  if ((flags & (kTimeBackwards | kTimeJump)) != 0)
-    r |= kTimeDiscontinuity;
-  return r;
-}
-
-// A sample's flags into a stride's (or a foot-flat's) reasons, notes and lost samples.
-inline void account(const ImuSample& s, std::uint32_t& reasons, std::uint32_t& notes,
-                    std::uint32_t& lost) {
-  reasons |= reasons_of(s.flags);
-  if ((s.flags & kGap) != 0) {
-    notes |= kNoteGap;
-    lost += s.lost;
-  }
-}
-
 Attitude make_attitude(const Quaternion& q) {
   return {q, to_euler(q)};
 }
@@ -281,9 +251,7 @@ void StrideEstimator::begin_stance(const ImuSample& s, std::uint64_t index, bool
   recent_.clear();
   stance_onset_t_ = s.t_s;
   ++counters_.foot_flats;
-  stance_reasons_ = 0;
-  stance_notes_ = 0;
-  stance_lost_ = 0;
+  stance_cond_ = {};
   add_to_stance(s, index, use_accel, emitted);
 }
 
@@ -294,7 +262,7 @@ void StrideEstimator::begin_stance(const ImuSample& s, std::uint64_t index, bool
 void StrideEstimator::add_to_stance(const ImuSample& s, std::uint64_t index, bool use_accel,
                                     bool emitted) {
   if (s.flags != kSampleOk) [[unlikely]]
-    account(s, stance_reasons_, stance_notes_, stance_lost_);
+    stance_cond_.add(s);
   StanceEntry& e = recent_.push_back();
   e.b.s = s;  // e.b.q is not read in a foot-flat
   e.b.index = index;
@@ -389,9 +357,7 @@ void StrideEstimator::start_motion() {
   inner_stance_ = false;
   still_run_ = 0;
   motion_run_ = 0;
-  seg_reasons_ = stance_reasons_;
-  seg_notes_ = stance_notes_;
-  seg_lost_ = stance_lost_;
+  seg_cond_ = stance_cond_;
   state_ = State::kMotion;
   Buffered k0 = recent_[first].b;
   if (!recent_[first].emitted)
@@ -509,7 +475,7 @@ inline void StrideEstimator::append_with(const ImuSample& s, std::uint64_t index
   live_.moving = true;
   live_.known = true;
   if (s.flags != kSampleOk) [[unlikely]]
-    account(s, seg_reasons_, seg_notes_, seg_lost_);
+    seg_cond_.add(s);
 }
 
 // The common case calls nothing, and so saves no registers: a step within the series of
@@ -604,6 +570,45 @@ void StrideEstimator::on_sample_in_motion_general(const ImuSample& s, std::uint6
   end_interval(onset);
 }
 
+// The first stride of the interval begins at the onset of the foot-flat before it, with the
+// heading there (kTracked: the foot-flat's onset; kMean: yaw_at_start() at k = 0), or, after
+// shuffles, where the first of them began: they are folded into it, with their displacement
+// and conditions (EstimatorSettings::min_stride_m). A shuffle itself is folded forward from
+// here too.
+template <class YawAtStart>
+StrideEstimator::StrideStart StrideEstimator::first_stride_start(YawAtStart&& yaw_at_start) const {
+  if (fold_.on)
+    return {fold_.t_start, fold_.yaw, fold_.d, seg_cond_ | fold_.cond, pre_ic_at(fold_.t_start)};
+  return {stance_onset_t_,
+          s_.stance_alignment == StanceAlignment::kTracked ? stance_onset_yaw_ : yaw_at_start(),
+          Eigen::Vector3d::Zero(), seg_cond_, pre_ic_at(stance_onset_t_)};
+}
+
+// The fields StrideResult and EarlyStride share, of the stride from `st` whose motion runs
+// from t_heel_off to t_end, moving the foot by d_r (in R) and leaving it with the heading
+// yaw_end.
+template <class Stride>
+void StrideEstimator::describe_stride(Stride& r, const StrideStart& st, double t_heel_off,
+                                      double t_end, const Eigen::Vector3d& d_r, double yaw_end,
+                                      double correction) const {
+  r.t_start_s = st.t_s;
+  r.t_heel_off_s = t_heel_off;
+  r.t_end_s = t_end;
+  r.duration_s = r.t_end_s - r.t_start_s;
+  r.stance_s = r.t_heel_off_s - r.t_start_s;
+  r.swing_s = r.t_end_s - r.t_heel_off_s;
+  const Eigen::Vector3d d = st.d_r + d_r;
+  r.displacement_r = d;
+  r.length_m = d.head<2>().norm();
+  r.heading_change_rad = wrap_angle(yaw_end - st.yaw_rad);
+  r.speed_mps = r.duration_s > 0.0 ? r.length_m / r.duration_s : 0.0;
+  r.slerp_correction_rad = correction;
+  st.cond.write_to(r);
+  if (r.swing_s < s_.min_swing_s)
+    r.reasons |= kTooShort;
+  r.t_pre_ic_s = st.t_pre_ic_s;
+}
+
 // The early estimate, early_n_ samples into the new foot-flat (`onset` its first sample), at
 // k = M, the newest sample: the stride end_interval would give if the interval ended here,
 // from three sums over the interval's x_k (no rotation per sample; the interval goes on).
@@ -657,30 +662,12 @@ void StrideEstimator::make_early(std::size_t onset) {
   }
   const Eigen::Vector3d p_m = p0 + b.cross(p1) + 0.5 * b.cross(b.cross(p2));
 
+  const Quaternion qu_m = s_.slerp ? renormalized(qe * bm.q) : renormalized(bm.q);
   EarlyStride r;
   r.index = stride_index_;
   r.t_s = bm.s.t_s;
-  r.t_start_s = fold_.on ? fold_.t_start : stance_onset_t_;  // a shuffle before it is folded in
-  r.t_heel_off_s = seg_[heel_off_k_].s.t_s;
-  r.t_end_s = seg_[onset].s.t_s;
-  r.duration_s = r.t_end_s - r.t_start_s;
-  r.stance_s = r.t_heel_off_s - r.t_start_s;
-  r.swing_s = r.t_end_s - r.t_heel_off_s;
-  r.displacement_r = (fold_.on ? fold_.d : Eigen::Vector3d::Zero()) + p_m;
-  r.length_m = r.displacement_r.head<2>().norm();
-  const Quaternion qu_m = s_.slerp ? renormalized(qe * bm.q) : renormalized(bm.q);
-  const double yaw_start = fold_.on ? fold_.yaw
-                           : s_.stance_alignment == StanceAlignment::kTracked
-                               ? stance_onset_yaw_
-                               : yaw_of(renormalized(b0.q));
-  r.heading_change_rad = wrap_angle(yaw_of(qu_m) - yaw_start);
-  r.speed_mps = r.duration_s > 0.0 ? r.length_m / r.duration_s : 0.0;
-  r.slerp_correction_rad = correction;
-  r.reasons = seg_reasons_ | (fold_.on ? fold_.reasons : 0u);
-  r.notes = seg_notes_ | (fold_.on ? fold_.notes : 0u);
-  r.samples_lost = seg_lost_ + (fold_.on ? fold_.lost : 0u);
-  if (r.swing_s < s_.min_swing_s)
-    r.reasons |= kTooShort;
+  describe_stride(r, first_stride_start([&] { return yaw_of(renormalized(b0.q)); }),
+                  seg_[heel_off_k_].s.t_s, seg_[onset].s.t_s, p_m, yaw_of(qu_m), correction);
   // Across a time stamp far off (a corrupt one: a step of 1e300 s, say) the weights of the
   // sums above are not finite; the stride itself follows, invalid, and no estimate precedes it.
   if (!p_m.allFinite() || !std::isfinite(r.heading_change_rad) || !std::isfinite(correction))
@@ -689,9 +676,8 @@ void StrideEstimator::make_early(std::size_t onset) {
   // not follow.
   if (r.length_m < s_.min_stride_m)
     return;
-  // Of the gait events only the IC before the stride is known here (the others need the
-  // positions of the whole interval).
-  r.t_pre_ic_s = r.t_start_s == last_end_t_ ? last_ic_t_ : kNaN;
+  // Of the gait events only the IC before the stride (t_pre_ic_s) is known here (the others
+  // need the positions of the whole interval).
   early_out_ = true;
   out_early_.push_back(r);
 }
@@ -753,9 +739,8 @@ void StrideEstimator::drop_interval() {
   r.swing_s = r.t_end_s - r.t_heel_off_s;
   r.attitude_end = make_attitude(seg_.back().q);
   r.position_end_r = p_origin_r_;
-  r.reasons = seg_reasons_ | kTooLong;
-  r.notes = seg_notes_;
-  r.samples_lost = seg_lost_;
+  seg_cond_.write_to(r);
+  r.reasons |= kTooLong;
   last_ic_t_ = kNaN;  // the next stride follows a realignment: no IC before it is known
   last_end_t_ = kNaN;
   fold_.on = false;  // nor a shuffle before it
@@ -782,7 +767,7 @@ void StrideEstimator::end_interval(std::size_t onset) {
   const double inv_m = 1.0 / static_cast<double>(m);
   // Across a time discontinuity ρ_k may leave [0, 1] (a time stamp far off): it is clamped,
   // which keeps the interval's numbers finite. Other intervals are left as computed.
-  const bool clamp_rho = (seg_reasons_ & kTimeDiscontinuity) != 0;
+  const bool clamp_rho = (seg_cond_.reasons & kTimeDiscontinuity) != 0;
   auto rho_of = [&](std::size_t k) {
     const double rho =
         span > 0.0 ? (seg_[k].s.t_s - t0) * inv_span : static_cast<double>(k) * inv_m;
@@ -903,75 +888,46 @@ void StrideEstimator::end_interval(std::size_t onset) {
   bounds.push_back({start, heel_off, onset, m});
   // Shuffles (min_stride_m): one cycle per interval only, and not after an early estimate.
   const bool may_shuffle = bounds.size() == 1 && !early_out_ && s_.min_stride_m > 0.0;
-  double pre_ic = stance_onset_t_ == last_end_t_ ? last_ic_t_ : kNaN;
+  double pre_ic = kNaN;  // the IC before the stride: the previous stride's, after the first
   for (std::size_t i = 0; i < bounds.size(); ++i) {
     const Bounds& bd = bounds[i];
+    auto yaw_at_start = [&] { return yaw_of(qu_at(bd.start)); };
+    const Eigen::Vector3d p_start = p_at(bd.start), p_end = p_at(bd.end_state);
     if (may_shuffle) {
-      const Eigen::Vector3d p0 = p_at(bd.start), d = p_at(bd.end_state) - p0;
+      const Eigen::Vector3d d = p_end - p_start;
       double lift = 0.0;
       for (std::size_t k = bd.start; k <= bd.end_state && lift < s_.shuffle_max_lift_m; ++k)
-        lift = std::max(lift, p_at(k).z() - p0.z());
+        lift = std::max(lift, p_at(k).z() - p_start.z());
       if (d.head<2>().norm() < s_.min_stride_m && lift < s_.shuffle_max_lift_m) {
         // Folded into the stride that follows: its time, turn and displacement are that
         // stride's (a shuffle is part of the stance, like a turn on the stance foot).
         ++counters_.shuffles;
-        if (!fold_.on) {
-          fold_ = Fold{};
-          fold_.on = true;
-          fold_.t_start = stance_onset_t_;
-          fold_.yaw = s_.stance_alignment == StanceAlignment::kTracked ? stance_onset_yaw_
-                                                                       : yaw_of(qu_at(bd.start));
-        }
-        fold_.d += d;
-        fold_.reasons |= seg_reasons_;
-        fold_.notes |= seg_notes_;
-        fold_.lost += seg_lost_;
+        const StrideStart st = first_stride_start(yaw_at_start);
+        fold_ = {true, st.t_s, st.yaw_rad, st.d_r + d, st.cond};
         continue;
       }
     }
-    const bool folded = i == 0 && fold_.on;
-    if (folded)
-      pre_ic = fold_.t_start == last_end_t_ ? last_ic_t_ : kNaN;
+    const StrideStart st = i == 0 ? first_stride_start(yaw_at_start)
+                                  : StrideStart{seg_[bd.start].s.t_s, yaw_at_start(),
+                                                Eigen::Vector3d::Zero(), seg_cond_, pre_ic};
+    if (i == 0)
+      fold_.on = false;  // folded into this stride
+    const Quaternion qu_end = bd.end_state == m ? qu_m : qu_at(bd.end_state);
     StrideResult r;
     r.index = stride_index_++;
-    r.t_start_s = folded ? fold_.t_start : i == 0 ? stance_onset_t_ : seg_[bd.start].s.t_s;
-    r.t_heel_off_s = seg_[bd.heel_off].s.t_s;
-    r.t_end_s = seg_[bd.end_time].s.t_s;
-    r.duration_s = r.t_end_s - r.t_start_s;
-    r.stance_s = r.t_heel_off_s - r.t_start_s;
-    r.swing_s = r.t_end_s - r.t_heel_off_s;
-    const Eigen::Vector3d p_start = p_at(bd.start), p_end = p_at(bd.end_state);
-    r.displacement_r = (folded ? fold_.d : Eigen::Vector3d::Zero()) + (p_end - p_start);
-    r.length_m = r.displacement_r.head<2>().norm();
-    // kTracked: the first stride of the interval began with the foot-flat, and a turn on the
-    // stance foot counts too.
-    const double yaw_start = folded ? fold_.yaw
-                             : i == 0 && s_.stance_alignment == StanceAlignment::kTracked
-                                 ? stance_onset_yaw_
-                                 : yaw_of(qu_at(bd.start));
-    const Quaternion qu_end = bd.end_state == m ? qu_m : qu_at(bd.end_state);
-    r.heading_change_rad = wrap_angle(yaw_of(qu_end) - yaw_start);
+    describe_stride(r, st, seg_[bd.heel_off].s.t_s, seg_[bd.end_time].s.t_s, p_end - p_start,
+                    yaw_of(qu_end), correction);
     double zmax = 0.0;
     for (std::size_t k = bd.start; k <= bd.end_state; ++k) {
       zmax = std::max(zmax, p_at(k).z() - p_start.z());
     }
     r.max_clearance_m = zmax;
-    r.speed_mps = r.duration_s > 0.0 ? r.length_m / r.duration_s : 0.0;
     r.attitude_end = make_attitude(qu_end);
     r.position_end_r = p_origin_r_ + p_end;
-    r.slerp_correction_rad = correction;
-    r.reasons = seg_reasons_ | (folded ? fold_.reasons : 0u);
-    r.notes = seg_notes_ | (folded ? fold_.notes : 0u);
-    r.samples_lost = seg_lost_ + (folded ? fold_.lost : 0u);
-    if (folded)
-      fold_.on = false;
-    if (r.swing_s < s_.min_swing_s)
-      r.reasons |= kTooShort;
     r.n_samples = static_cast<std::uint32_t>(bd.end_time - bd.heel_off + 1);
     const GaitEventTimes ev = stride_events(bd.start, bd.end_state, p_at);
     r.t_fc_s = ev.t_fc_s;
     r.t_ic_s = ev.t_ic_s;
-    r.t_pre_ic_s = pre_ic;
     r.stride_time_s = r.t_ic_s - r.t_pre_ic_s;
     r.stance_time_s = r.t_fc_s - r.t_pre_ic_s;
     r.swing_time_s = r.t_ic_s - r.t_fc_s;
@@ -1027,9 +983,7 @@ void StrideEstimator::end_interval(std::size_t onset) {
     track_t_ = last.s.t_s;
     track_have_ = true;
   }
-  stance_reasons_ = 0;  // they were counted in this interval
-  stance_notes_ = 0;
-  stance_lost_ = 0;
+  stance_cond_ = {};  // they were counted in this interval
   seg_.clear();
   state_ = State::kStance;
 }

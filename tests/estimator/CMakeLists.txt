@@ -5,6 +5,7 @@ gaitd_add_test(test_estimator
     test_phase_detector.cpp
     test_stride_estimator.cpp
     test_gait_events.cpp
+    test_conditions.cpp
     test_simulation.cpp
   LIBS gaitd::estimator
   LABELS estimator)

@@ -26,6 +26,7 @@
 #include <variant>
 #include <vector>
 
+#include "gaitd/estimator/conditions.hpp"
 #include "gaitd/estimator/estimator_settings.hpp"
 #include "gaitd/estimator/gait_events.hpp"
 #include "gaitd/estimator/phase_detector.hpp"
@@ -290,9 +291,7 @@ class StrideEstimator {
   };
   Ring<StanceEntry> recent_;  // the newest preroll_n_ + 1 foot-flat samples
   double stance_onset_t_ = 0.0;
-  std::uint32_t stance_reasons_ = 0;
-  std::uint32_t stance_notes_ = 0;  // StrideNote bits and lost samples of the foot-flat
-  std::uint32_t stance_lost_ = 0;
+  Conditions stance_cond_;    // of the foot-flat's samples
   Quaternion heading_src_;    // the attitude whose heading the next alignment keeps
   bool zero_heading_ = true;  // the first alignment: heading zero
   // kTracked: the attitude carried by the gyro through the foot-flat (from the end of the
@@ -317,9 +316,7 @@ class StrideEstimator {
   // and for make_early. Kept beside seg_ (same indices), so that the foot-flat's buffers do
   // not carry it; it may trail seg_ until fill_xr.
   std::vector<Eigen::Vector3d> xr_;
-  std::uint32_t seg_reasons_ = 0;
-  std::uint32_t seg_notes_ = 0;  // StrideNote bits and lost samples of the interval
-  std::uint32_t seg_lost_ = 0;
+  Conditions seg_cond_;                      // of the interval's samples
   std::size_t heel_off_k_ = 0;               // index in seg_ of the detected heel-off
   std::size_t still_run_ = 0;                // consecutive still labels at the end
   std::size_t motion_run_ = 0;               // consecutive moving labels (inner stance, D = 2)
@@ -334,15 +331,30 @@ class StrideEstimator {
   GaitEventFinder events_;
   double last_ic_t_ = kNaN;
   // Shuffles since the last stride, folded into the next one: from the onset of the
-  // foot-flat before the first of them, its heading, their displacement, reasons and notes.
+  // foot-flat before the first of them, its heading, their displacement and conditions.
   struct Fold {
     bool on = false;
     double t_start = 0.0, yaw = 0.0;
     Eigen::Vector3d d{0, 0, 0};
-    std::uint32_t reasons = 0, notes = 0, lost = 0;
+    Conditions cond;
   };
   Fold fold_;
   double last_end_t_ = kNaN;
+  // Where a stride begins (first_stride_start), and what it takes from there.
+  struct StrideStart {
+    double t_s;           // t_start_s, s
+    double yaw_rad;       // the heading there, rad
+    Eigen::Vector3d d_r;  // displacement before its own motion (shuffles folded in), in R, m
+    Conditions cond;      // its conditions (and those of the shuffles folded in)
+    double t_pre_ic_s;    // the IC before it, s (NaN: not known)
+  };
+  // The last stride's IC, when `t_start` is where it ended (the strides are contiguous).
+  double pre_ic_at(double t_start) const { return t_start == last_end_t_ ? last_ic_t_ : kNaN; }
+  template <class YawAtStart>
+  StrideStart first_stride_start(YawAtStart&& yaw_at_start) const;
+  template <class Stride>
+  void describe_stride(Stride& r, const StrideStart& st, double t_heel_off, double t_end,
+                       const Eigen::Vector3d& d_r, double yaw_end, double correction) const;
   template <class PositionAt>
   GaitEventTimes stride_events(std::size_t from, std::size_t to, PositionAt&& p_at);
   std::vector<EarlyStride> out_early_;
