@@ -6,6 +6,7 @@ add_library(gaitd_estimator
   src/estimator_settings.cpp
   src/gait_events.cpp
   src/phase_detector.cpp
+  src/stance_bias.cpp
   src/stride_estimator.cpp
   src/simulation.cpp
   src/types.cpp)

@@ -12,10 +12,6 @@ namespace {
 // which renormalized() is exact, and rotations by such a q are exact to 1e-14.
 constexpr std::uint64_t kRenormalizeEvery = 8;
 
-std::size_t samples_for(double seconds, double rate_hz) {
-  return static_cast<std::size_t>(std::max(1.0, std::round(seconds * rate_hz)));
-}
-
 Attitude make_attitude(const Quaternion& q) {
   return {q, to_euler(q)};
 }
@@ -23,7 +19,7 @@ Attitude make_attitude(const Quaternion& q) {
 }  // namespace
 
 StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
-    : s_(settings), detector_(GyroPhaseDetector(settings.gyro_detector)) {
+    : s_(settings), detector_(GyroPhaseDetector(settings.gyro_detector)), bias_(settings) {
   const std::string err = s_.validate();
   if (!err.empty())
     throw std::invalid_argument("estimator settings: " + err);
@@ -37,8 +33,6 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
   settle_n_ = std::min<std::size_t>(static_cast<std::size_t>(std::round(s_.settle_s * s_.rate_hz)),
                                     min_still_n_ - 1);
   preroll_n_ = static_cast<std::size_t>(std::round(s_.preroll_s * s_.rate_hz));
-  bias_min_n_ = samples_for(s_.stance_bias_min_s, s_.rate_hz);
-  rest_window_n_ = std::max<std::size_t>(2, samples_for(s_.rest_bias_window_s, s_.rate_hz));
   max_seg_n_ =
       samples_for(s_.max_swing_s, s_.rate_hz) * static_cast<std::size_t>(s_.cycles_per_update) + 1;
   end_n_ = std::max(min_still_n_, samples_for(s_.end_still_s, s_.rate_hz));
@@ -242,12 +236,7 @@ void StrideEstimator::begin_stance(const ImuSample& s, std::uint64_t index, bool
                                    bool emitted) {
   f_sum_.setZero();
   f_count_ = 0;
-  w_sum_.setZero();
-  w_sq_sum_.setZero();
-  w_count_ = 0;
-  rest_window_ = RestWindow{};
-  rest_w_sum_.setZero();
-  rest_count_ = 0;
+  bias_.begin_stance();
   recent_.clear();
   stance_onset_t_ = s.t_s;
   ++counters_.foot_flats;
@@ -273,23 +262,11 @@ void StrideEstimator::add_to_stance(const ImuSample& s, std::uint64_t index, boo
   const StanceEntry& old = recent_.front();
   if (!defer_tracking_)
     track_stance(old.b.s, old.use_accel);
-  // Held values (bad samples) and saturated ones say nothing about the bias.
-  const bool clean = (old.b.s.flags & (kNonFinite | kMissingChannel | kSaturated)) == 0;
   if (old.use_accel) {
     f_sum_ += old.b.s.f_b;
     ++f_count_;
-    if (s_.stance_bias && clean) {
-      w_sum_ += old.b.s.omega_b;
-      w_sq_sum_ += old.b.s.omega_b.cwiseAbs2();
-      ++w_count_;
-    }
   }
-  if (s_.rest_bias) {
-    if (old.use_accel && clean)
-      add_rest_sample(old.b.s);
-    else
-      rest_window_ = RestWindow{};  // a rest window is unbroken
-  }
+  bias_.add(old.b.s, old.use_accel, counters_);
   if (!old.emitted)
     emit_stance_point(old.b);
   recent_.pop_front();
@@ -333,12 +310,10 @@ void StrideEstimator::on_moving_in_stance(const ImuSample& s, std::uint64_t inde
 // Heel-off: align on the foot-flat's mean accelerometer and start the interval at k = 0, the
 // oldest of the recent foot-flat samples.
 void StrideEstimator::start_motion() {
-  if (!(s_.rest_bias && update_rest_bias()) && s_.stance_bias)
-    update_gyro_bias();
-  if (s_.stance_accel_gain)
-    update_accel_gain();
-  b_int_ = b_hat_;
-  gain_int_ = gain_hat_;
+  if (bias_.at_heel_off(f_sum_, f_count_, counters_))
+    std::visit([&](auto& d) { d.set_gyro_bias(bias_.gyro()); }, detector_);
+  b_int_ = bias_.gyro();
+  gain_int_ = bias_.accel_gain();
   // k = 0: the oldest recent foot-flat sample (the pre-roll), but not before the end of the
   // previous interval — after a foot-flat shorter than the pre-roll, the samples up to its
   // k = M were integrated (and reported) there already.
@@ -375,78 +350,6 @@ void StrideEstimator::start_motion() {
   for (const Buffered& p : pending_)
     append_propagated(p.s, p.index);
   pending_.clear();
-}
-
-// The foot-flat that ends at this heel-off estimates the gyro bias: its true rate is zero.
-void StrideEstimator::update_gyro_bias() {
-  if (w_count_ < bias_min_n_ || w_count_ < 2) {
-    ++counters_.bias_rejected;
-    return;
-  }
-  const double n = static_cast<double>(w_count_);
-  const Eigen::Vector3d mean = w_sum_ / n;
-  const Eigen::Vector3d var = ((w_sq_sum_ - n * mean.cwiseAbs2()) / (n - 1.0)).cwiseMax(0.0);
-  const double max_var = s_.stance_bias_max_sd_radps * s_.stance_bias_max_sd_radps;
-  if (!mean.allFinite() || var.maxCoeff() > max_var) {
-    ++counters_.bias_rejected;
-    return;
-  }
-  const double gain = b_known_ ? s_.stance_bias_gain : 1.0;
-  b_hat_ += gain * (mean - b_hat_);
-  b_known_ = true;
-  ++counters_.bias_updates;
-  std::visit([&](auto& d) { d.set_gyro_bias(b_hat_); }, detector_);
-}
-
-// rest_bias: a settled foot-flat sample into the current window; a full window is judged.
-void StrideEstimator::add_rest_sample(const ImuSample& s) {
-  RestWindow& r = rest_window_;
-  r.w_sum += s.omega_b;
-  r.w_sq_sum += s.omega_b.cwiseAbs2();
-  (2 * r.n < rest_window_n_ ? r.f_first : r.f_second) += s.f_b;
-  if (++r.n < rest_window_n_)
-    return;
-  const double n = static_cast<double>(r.n);
-  const Eigen::Vector3d mean = r.w_sum / n;
-  const Eigen::Vector3d var = ((r.w_sq_sum - n * mean.cwiseAbs2()) / (n - 1.0)).cwiseMax(0.0);
-  const double cos_tilt = r.f_first.normalized().dot(r.f_second.normalized());
-  const bool rest = mean.allFinite() && var.allFinite() &&
-                    var.maxCoeff() <= s_.rest_bias_max_sd_radps * s_.rest_bias_max_sd_radps &&
-                    mean.cwiseAbs().maxCoeff() <= s_.rest_bias_max_radps &&
-                    cos_tilt >= std::cos(s_.rest_bias_max_tilt_rad);
-  if (rest) {
-    rest_w_sum_ += r.w_sum;
-    rest_count_ += r.n;
-    ++counters_.rest_windows;
-  } else {
-    ++counters_.rest_windows_rejected;
-  }
-  r = RestWindow{};
-}
-
-// rest_bias: the foot-flat ending at this heel-off had rest windows; their mean rate is the
-// bias. False when it had none.
-bool StrideEstimator::update_rest_bias() {
-  if (rest_count_ == 0)
-    return false;
-  b_hat_ = rest_w_sum_ / static_cast<double>(rest_count_);
-  b_known_ = true;
-  ++counters_.rest_bias_updates;
-  std::visit([&](auto& d) { d.set_gyro_bias(b_hat_); }, detector_);
-  return true;
-}
-
-// The same foot-flat: |f| = g at rest gives the accelerometer's gain.
-void StrideEstimator::update_accel_gain() {
-  if (f_count_ < bias_min_n_)
-    return;
-  const double fn = (f_sum_ / static_cast<double>(f_count_)).norm();
-  const double gain = s_.gravity_mps2 / fn;
-  if (!std::isfinite(gain) || gain < 1.0 / 1.2 || gain > 1.0 / 0.8)
-    return;
-  gain_hat_ += (gain_known_ ? s_.stance_bias_gain : 1.0) * (gain - gain_hat_);
-  gain_known_ = true;
-  ++counters_.gain_updates;
 }
 
 // Eq. (3): q_{k+1} = exp(Ω T) q_k with T = t_{k+1} - t_k and, by default, the mean rate of
@@ -1062,7 +965,7 @@ void StrideEstimator::track_stance(const ImuSample& s, bool use_accel) {
     return;
   if (track_have_) {
     const double dt = step_s(s.t_s, track_t_);
-    const Eigen::Vector3d w = 0.5 * (track_w_ + s.omega_b) - b_hat_;
+    const Eigen::Vector3d w = 0.5 * (track_w_ + s.omega_b) - bias_.gyro();
     const Quaternion step = exp_rotation(w * dt);  // propagate(identity, w, dt)
     g_b_ = forget_factor(dt) * rotate_to_body(step, g_b_);
     if (s.t_s > track_q_t_) {

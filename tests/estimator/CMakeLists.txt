@@ -6,6 +6,7 @@ gaitd_add_test(test_estimator
     test_stride_estimator.cpp
     test_gait_events.cpp
     test_conditions.cpp
+    test_stance_bias.cpp
     test_simulation.cpp
   LIBS gaitd::estimator
   LABELS estimator)

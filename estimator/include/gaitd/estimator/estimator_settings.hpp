@@ -2,6 +2,9 @@
 // conditions it counts. Each setting is described here, once.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 
@@ -133,6 +136,11 @@ struct EstimatorSettings {
   // Empty when the settings can be used; otherwise every problem, in words, one per line.
   std::string validate() const;
 };
+
+// A duration in samples at rate_hz: the nearest whole number, at least 1.
+inline std::size_t samples_for(double seconds, double rate_hz) {
+  return static_cast<std::size_t>(std::max(1.0, std::round(seconds * rate_hz)));
+}
 
 // Counted conditions (sensor data never throws).
 struct EstimatorCounters {

@@ -31,6 +31,7 @@
 #include "gaitd/estimator/gait_events.hpp"
 #include "gaitd/estimator/phase_detector.hpp"
 #include "gaitd/estimator/quaternion.hpp"
+#include "gaitd/estimator/stance_bias.hpp"
 #include "gaitd/estimator/types.hpp"
 
 namespace gaitd::est {
@@ -126,10 +127,10 @@ class StrideEstimator {
 
   // The gyro bias subtracted from the rate (stance_bias), in B, rad/s; zero until a
   // foot-flat has given an estimate.
-  const Eigen::Vector3d& gyro_bias() const { return b_hat_; }
-  bool gyro_bias_known() const { return b_known_; }
+  const Eigen::Vector3d& gyro_bias() const { return bias_.gyro(); }
+  bool gyro_bias_known() const { return bias_.gyro_known(); }
   // The gain applied to the specific force (stance_accel_gain); 1 until estimated.
-  double accel_gain() const { return gain_hat_; }
+  double accel_gain() const { return bias_.accel_gain(); }
 
  private:
   enum class State {
@@ -191,10 +192,6 @@ class StrideEstimator {
   void start_tracking(const Quaternion& q, double known_t);
   void track_stance(const ImuSample& s, bool use_accel);
   double forget_factor(double dt);
-  void update_gyro_bias();
-  void add_rest_sample(const ImuSample& s);
-  bool update_rest_bias();
-  void update_accel_gain();
 
   EstimatorSettings s_;
   std::variant<GyroPhaseDetector, ShoeDetector> detector_;
@@ -222,29 +219,10 @@ class StrideEstimator {
   std::vector<Buffered> pending_;    // moving samples in stance, before heel-off is confirmed
   Eigen::Vector3d f_sum_{0, 0, 0};
   std::size_t f_count_ = 0;
-  // Rate sums over the same settled samples, for the stance bias estimate.
-  Eigen::Vector3d w_sum_{0, 0, 0};
-  Eigen::Vector3d w_sq_sum_{0, 0, 0};
-  std::size_t w_count_ = 0;
-  std::size_t bias_min_n_ = 1;
-  // rest_bias: the window being filled, and the sum over the foot-flat's rest windows.
-  struct RestWindow {
-    Eigen::Vector3d w_sum{0, 0, 0};
-    Eigen::Vector3d w_sq_sum{0, 0, 0};
-    Eigen::Vector3d f_first{0, 0, 0};   // specific force summed over the first half
-    Eigen::Vector3d f_second{0, 0, 0};  // and the second
-    std::size_t n = 0;
-  };
-  RestWindow rest_window_;
-  std::size_t rest_window_n_ = 2;
-  Eigen::Vector3d rest_w_sum_{0, 0, 0};
-  std::size_t rest_count_ = 0;
-  Eigen::Vector3d b_hat_{0, 0, 0};  // estimated gyro bias, rad/s
-  bool b_known_ = false;
+  // The gyro bias and accelerometer gain from the foot-flats (their rate sums).
+  StanceBias bias_;
   Eigen::Vector3d b_int_{0, 0, 0};  // the bias subtracted in the current interval, rad/s
-  double gain_hat_ = 1.0;           // estimated accelerometer gain
-  bool gain_known_ = false;
-  double gain_int_ = 1.0;  // the gain applied in the current interval
+  double gain_int_ = 1.0;           // the gain applied in the current interval
   struct StanceEntry {
     Buffered b;
     bool use_accel = true;  // enters the accelerometer mean
