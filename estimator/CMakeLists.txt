@@ -7,6 +7,7 @@ add_library(gaitd_estimator
   src/gait_events.cpp
   src/phase_detector.cpp
   src/stance_bias.cpp
+  src/stance_tracker.cpp
   src/stride_estimator.cpp
   src/simulation.cpp
   src/types.cpp)

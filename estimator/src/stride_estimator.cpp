@@ -7,11 +7,6 @@
 namespace gaitd::est {
 namespace {
 
-// Attitudes propagated by eq. (3) are renormalised at every kRenormalizeEvery-th step: the
-// rounding of one step moves |q| by about 1e-16, so |q| - 1 stays far below the 1e-8 within
-// which renormalized() is exact, and rotations by such a q are exact to 1e-14.
-constexpr std::uint64_t kRenormalizeEvery = 8;
-
 Attitude make_attitude(const Quaternion& q) {
   return {q, to_euler(q)};
 }
@@ -19,7 +14,10 @@ Attitude make_attitude(const Quaternion& q) {
 }  // namespace
 
 StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
-    : s_(settings), detector_(GyroPhaseDetector(settings.gyro_detector)), bias_(settings) {
+    : s_(settings),
+      detector_(GyroPhaseDetector(settings.gyro_detector)),
+      bias_(settings),
+      stance_(settings) {
   const std::string err = s_.validate();
   if (!err.empty())
     throw std::invalid_argument("estimator settings: " + err);
@@ -212,7 +210,7 @@ void StrideEstimator::process_outside_motion(const ImuSample& sample, std::uint6
         Eigen::Vector3d f = Eigen::Vector3d::Zero();
         for (const Buffered& c : candidate_)
           f += c.s.f_b;
-        start_tracking(tilt_with_heading(f), candidate_.front().s.t_s);
+        stance_.start(stance_.tilt_with_heading(f), candidate_.front().s.t_s);
         begin_stance(candidate_.front().s, candidate_.front().index, true);
         for (std::size_t i = 1; i < candidate_.size(); ++i)
           add_to_stance(candidate_[i].s, candidate_[i].index, true);
@@ -261,7 +259,7 @@ void StrideEstimator::add_to_stance(const ImuSample& s, std::uint64_t index, boo
     return;
   const StanceEntry& old = recent_.front();
   if (!defer_tracking_)
-    track_stance(old.b.s, old.use_accel);
+    stance_.track(old.b.s, old.use_accel, bias_.gyro());
   if (old.use_accel) {
     f_sum_ += old.b.s.f_b;
     ++f_count_;
@@ -323,9 +321,9 @@ void StrideEstimator::start_motion() {
       first = i;
   }
   for (std::size_t i = 0; i <= first; ++i)
-    track_stance(recent_[i].b.s, false);  // on to k = 0
-  const Quaternion q0 = stance_attitude();
-  zero_heading_ = false;
+    stance_.track(recent_[i].b.s, false, bias_.gyro());  // on to k = 0
+  const Quaternion q0 = stance_.attitude([&] { return stance_mean_f(); });
+  stance_.heading_known();
   seg_.clear();
   inner_ff_.clear();
   inner_heel_off_.clear();
@@ -483,7 +481,7 @@ StrideEstimator::StrideStart StrideEstimator::first_stride_start(YawAtStart&& ya
   if (fold_.on)
     return {fold_.t_start, fold_.yaw, fold_.d, seg_cond_ | fold_.cond, pre_ic_at(fold_.t_start)};
   return {stance_onset_t_,
-          s_.stance_alignment == StanceAlignment::kTracked ? stance_onset_yaw_ : yaw_at_start(),
+          s_.stance_alignment == StanceAlignment::kTracked ? stance_.onset_yaw() : yaw_at_start(),
           Eigen::Vector3d::Zero(), seg_cond_, pre_ic_at(stance_onset_t_)};
 }
 
@@ -613,7 +611,7 @@ Quaternion StrideEstimator::end_error(const Eigen::Vector3d& f_r, std::size_t m,
   const Quaternion q_m = normalized(seg_[m].q);
   const Quaternion q_ref = s_.end_reference == EndReference::kStartAttitude
                                ? b0.q
-                               : tilt_with_yaw(rotate_to_body(seg_[m].q, f_r), yaw_of(q_m));
+                               : stance_.tilt_with_yaw(rotate_to_body(seg_[m].q, f_r), yaw_of(q_m));
   Quaternion qe = q_ref * conjugate(q_m);
   if (qe.q0 < 0.0)
     qe = -qe;
@@ -649,7 +647,7 @@ void StrideEstimator::drop_interval() {
   fold_.on = false;  // nor a shuffle before it
   r.n_samples = static_cast<std::uint32_t>(seg_.size());
   out_strides_.push_back(r);
-  heading_src_ = seg_.back().q;
+  stance_.keep_heading_of(seg_.back().q);
   seg_.clear();
   candidate_.clear();
   state_ = State::kWaitStill;
@@ -680,10 +678,10 @@ void StrideEstimator::end_interval(std::size_t onset) {
   // The measured tilt at the end: the foot-flat's samples so far, less its settling ones,
   // each carried into the sensor frame at k = M by the propagated attitudes (the foot may
   // still roll): f_M = A(q_M) mean_k(A(q_k)ᵀ f_k) (eq. 4).
-  // The same terms give the gravity the foot-flat tracking (track_stance) would build up
+  // The same terms give the gravity the foot-flat tracking (StanceTracker) would build up
   // over the samples k = onset .. j_end - 1 that leave the pre-roll before the next sample
   // arrives: g_b = A(q_j) Σ_k φ(t_j - t_k) A(q_k)ᵀ f_k in the frame of the last of them, the
-  // propagated attitudes standing for the steps track_stance would take (the same rates
+  // propagated attitudes standing for the steps the tracking would take (the same rates
   // and bias when midpoint_rate is on).
   const std::size_t in_window = m - onset + 1;
   const std::size_t tracked = in_window > preroll_n_ + 1 ? in_window - (preroll_n_ + 1) : 0;
@@ -695,7 +693,7 @@ void StrideEstimator::end_interval(std::size_t onset) {
   for (std::size_t k = onset; k <= m; ++k) {
     const bool settled = k >= onset + settle_n_, track = k < j_end;
     if (track && k > onset)
-      track_r *= forget_factor(step_s(seg_[k].s.t_s, seg_[k - 1].s.t_s));
+      track_r *= stance_.forget_factor(step_s(seg_[k].s.t_s, seg_[k - 1].s.t_s));
     if (!settled)
       continue;
     // x_k is A(q_k)ᵀ f_k when the gain is 1 (the default), exactly.
@@ -866,8 +864,8 @@ void StrideEstimator::end_interval(std::size_t onset) {
   // The new foot-flat began at the onset; its heading comes from the corrected end attitude.
   // Until the next heel-off its samples belong to this interval (they are at its end
   // position) for the per-interval position error of §2.5.
-  heading_src_ = qu_m;
-  start_tracking(qu_m, seg_[m].s.t_s);
+  stance_.keep_heading_of(qu_m);
+  stance_.start(qu_m, seg_[m].s.t_s);
   stance_seg_origin_index_ = b0.index;
   stance_p_seg_ = p_at(m);
   p_origin_r_ += stance_p_seg_;
@@ -881,55 +879,16 @@ void StrideEstimator::end_interval(std::size_t onset) {
   defer_tracking_ = false;
   if (track_here) {
     const Buffered& last = seg_[j_end - 1];
-    g_b_ = rotate_to_body(last.q, track_r);
-    track_w_ = last.s.omega_b;
-    track_t_ = last.s.t_s;
-    track_have_ = true;
+    stance_.resume(rotate_to_body(last.q, track_r), last.s);
   }
   stance_cond_ = {};  // they were counted in this interval
   seg_.clear();
   state_ = State::kStance;
 }
 
-// The tilt of f with the heading of heading_src_.
-Quaternion StrideEstimator::tilt_with_heading(const Eigen::Vector3d& f) const {
-  return tilt_with_yaw(f, yaw_of(heading_src_));
-}
-
-// Roll and pitch from the specific force at rest, f_b = A(q) [0, 0, g] (eqs. 4, 5):
-// φ = atan2(f_y, f_z), θ = atan2(-f_x, sqrt(f_y² + f_z²)); heading ψ = yaw (zero at the
-// first alignment, and with zero_heading).
-Quaternion StrideEstimator::tilt_with_yaw(const Eigen::Vector3d& f, double yaw) const {
-  const double roll = std::atan2(f.y(), f.z());
-  const double pitch = std::atan2(-f.x(), std::hypot(f.y(), f.z()));
-  return from_euler(roll, pitch, zero_heading_ || s_.zero_heading ? 0.0 : yaw);
-}
-
-// kMean: the tilt of the mean specific force, the heading carried over. kTracked: the tilt
-// of the gravity direction tracked in the current sensor frame, the heading of the attitude
-// the gyro carried through the foot-flat.
-Quaternion StrideEstimator::stance_attitude() const {
-  return stance_attitude_of(stance_attitude_inputs());
-}
-
-StrideEstimator::StanceAttitudeInputs StrideEstimator::stance_attitude_inputs() const {
-  const bool zero = zero_heading_ || s_.zero_heading;
-  if (s_.stance_alignment == StanceAlignment::kMean || g_b_.squaredNorm() == 0.0)
-    return {stance_mean_f(), heading_src_, zero};
-  return {g_b_, track_q_, zero};
-}
-
-// tilt_with_yaw(in.f, yaw of in.heading), the same arithmetic; the yaw only where it is used.
-Quaternion StrideEstimator::stance_attitude_of(const StanceAttitudeInputs& in) {
-  const Eigen::Vector3d& f = in.f;
-  const double roll = std::atan2(f.y(), f.z());
-  const double pitch = std::atan2(-f.x(), std::hypot(f.y(), f.z()));
-  return from_euler(roll, pitch, in.zero ? 0.0 : yaw_of(in.heading));
-}
-
 void StrideEstimator::refresh_attitudes() const {
   if (att_q_pending_) {
-    attitude_.q = stance_attitude_of(att_in_);
+    attitude_.q = StanceTracker::attitude_of(att_in_);
     att_q_pending_ = false;
     att_euler_stale_ = true;
   }
@@ -947,57 +906,10 @@ void StrideEstimator::refresh_attitudes() const {
   }
 }
 
-void StrideEstimator::start_tracking(const Quaternion& q, double known_t) {
-  track_q_ = q;
-  track_q_t_ = known_t;
-  g_b_.setZero();
-  track_have_ = false;
-  stance_onset_yaw_ = yaw_of(q);
-}
-
-// One foot-flat sample, in order (kTracked). The step from the previous sample rotates the
-// sensor frame by exp(½ ω T) (eq. 3, the mean rate less the bias estimate): the gravity
-// average is carried into the new frame, v_new = q_step^-1 ⊗ v ⊗ q_step (eq. 16), then
-// forgotten by exp(-T / τ) and the new sample added; the attitude is propagated for the
-// samples after the end of the last interval (those before it were corrected there).
-void StrideEstimator::track_stance(const ImuSample& s, bool use_accel) {
-  if (s_.stance_alignment != StanceAlignment::kTracked)
-    return;
-  if (track_have_) {
-    const double dt = step_s(s.t_s, track_t_);
-    const Eigen::Vector3d w = 0.5 * (track_w_ + s.omega_b) - bias_.gyro();
-    const Quaternion step = exp_rotation(w * dt);  // propagate(identity, w, dt)
-    g_b_ = forget_factor(dt) * rotate_to_body(step, g_b_);
-    if (s.t_s > track_q_t_) {
-      const double dq = step_s(s.t_s, std::max(track_t_, track_q_t_));
-      // dq is dt once the samples are past the end of the last interval: the same step.
-      track_q_ = dq == dt && dt > 0.0 ? track_q_ * step : propagate(track_q_, w, dq);
-      if (++track_steps_ % kRenormalizeEvery == 0)
-        track_q_ = renormalized(track_q_);  // as in append_propagated
-    }
-  }
-  if (use_accel)
-    g_b_ += s.f_b;
-  track_w_ = s.omega_b;
-  track_t_ = s.t_s;
-  track_have_ = true;
-}
-
-// exp(-dt / τ), the forgetting of the tracked gravity over a step dt. The same step as the
-// last one (a steady rate; timestamps differ in their last bits) costs no exp: exp(-dt/τ)
-// changes by less than 1e-9 dt/τ relative.
-double StrideEstimator::forget_factor(double dt) {
-  if (!(std::abs(dt - forget_dt_) <= 1e-9 * dt)) {
-    forget_dt_ = dt;
-    forget_ = std::exp(-dt / s_.stance_gravity_tau_s);
-  }
-  return forget_;
-}
-
 // The foot-flat attitude of b becomes attitude_ and live_; it is computed here only for the
 // trajectory, otherwise when read (refresh_attitudes).
 void StrideEstimator::emit_stance_point(const Buffered& b) {
-  att_in_ = stance_attitude_inputs();
+  att_in_ = stance_.inputs([&] { return stance_mean_f(); });
   att_q_pending_ = true;
   att_euler_stale_ = true;
   live_from_att_ = true;
@@ -1006,7 +918,7 @@ void StrideEstimator::emit_stance_point(const Buffered& b) {
   live_.known = true;
   if (!s_.emit_trajectory)
     return;
-  const Quaternion q = stance_attitude_of(att_in_);
+  const Quaternion q = StanceTracker::attitude_of(att_in_);
   attitude_.q = q;
   att_q_pending_ = false;
   TrajectoryPoint tp;

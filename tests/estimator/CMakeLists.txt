@@ -7,6 +7,7 @@ gaitd_add_test(test_estimator
     test_gait_events.cpp
     test_conditions.cpp
     test_stance_bias.cpp
+    test_stance_tracker.cpp
     test_simulation.cpp
   LIBS gaitd::estimator
   LABELS estimator)

@@ -15,6 +15,7 @@
 #include <Eigen/Geometry>  // cross products
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 
 namespace gaitd::est {
 
@@ -93,6 +94,11 @@ inline Quaternion renormalized(const Quaternion& q) {
   const double f = 1.5 - 0.5 * n2;
   return {q.q0 * f, q.e * f};
 }
+
+// Attitudes propagated by eq. (3) are renormalised at every kRenormalizeEvery-th step: the
+// rounding of one step moves |q| by about 1e-16, so |q| - 1 stays far below the 1e-8 within
+// which renormalized() is exact, and rotations by such a q are exact to 1e-14.
+inline constexpr std::uint64_t kRenormalizeEvery = 8;
 
 // Eq. (14): q^-1 = [q0, -e] / |q|². Precondition: |q| > 0.
 inline Quaternion inverse(const Quaternion& q) {

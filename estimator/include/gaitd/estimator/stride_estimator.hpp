@@ -32,6 +32,7 @@
 #include "gaitd/estimator/phase_detector.hpp"
 #include "gaitd/estimator/quaternion.hpp"
 #include "gaitd/estimator/stance_bias.hpp"
+#include "gaitd/estimator/stance_tracker.hpp"
 #include "gaitd/estimator/types.hpp"
 
 namespace gaitd::est {
@@ -177,21 +178,7 @@ class StrideEstimator {
   void add_to_stance(const ImuSample& s, std::uint64_t index, bool use_accel, bool emitted = false);
   Eigen::Vector3d stance_mean_f() const;
   void emit_stance_point(const Buffered& b);
-  Quaternion stance_attitude() const;
-  // Where stance_attitude() takes its tilt and heading from (see stance_attitude).
-  struct StanceAttitudeInputs {
-    Eigen::Vector3d f{0, 0, 1};  // specific force whose tilt is taken, in B
-    Quaternion heading;          // the attitude whose heading is kept
-    bool zero = false;           // heading zero instead
-  };
-  StanceAttitudeInputs stance_attitude_inputs() const;
-  static Quaternion stance_attitude_of(const StanceAttitudeInputs& in);
   void refresh_attitudes() const;
-  Quaternion tilt_with_heading(const Eigen::Vector3d& f_mean_b) const;
-  Quaternion tilt_with_yaw(const Eigen::Vector3d& f_b, double yaw) const;
-  void start_tracking(const Quaternion& q, double known_t);
-  void track_stance(const ImuSample& s, bool use_accel);
-  double forget_factor(double dt);
 
   EstimatorSettings s_;
   std::variant<GyroPhaseDetector, ShoeDetector> detector_;
@@ -269,23 +256,10 @@ class StrideEstimator {
   };
   Ring<StanceEntry> recent_;  // the newest preroll_n_ + 1 foot-flat samples
   double stance_onset_t_ = 0.0;
-  Conditions stance_cond_;    // of the foot-flat's samples
-  Quaternion heading_src_;    // the attitude whose heading the next alignment keeps
-  bool zero_heading_ = true;  // the first alignment: heading zero
-  // kTracked: the attitude carried by the gyro through the foot-flat (from the end of the
-  // last interval, known up to track_q_t_), and the specific force averaged in the current
-  // sensor frame (g_b_: rotated into each new sample's frame, with forgetting).
-  Quaternion track_q_;
-  double track_q_t_ = 0.0;
-  Eigen::Vector3d g_b_{0, 0, 0};
-  Eigen::Vector3d track_w_{0, 0, 0};  // rate of the last tracked sample, rad/s
-  double track_t_ = 0.0;              // its time, s
-  std::uint64_t track_steps_ = 0;     // propagations of track_q_ (renormalised every 8th)
-  bool defer_tracking_ = false;       // add_to_stance leaves the tracking to end_interval
-  bool track_have_ = false;
-  double forget_dt_ = std::numeric_limits<double>::quiet_NaN();  // step of forget_, s
-  double forget_ = 1.0;            // exp(-forget_dt_ / stance_gravity_tau_s)
-  double stance_onset_yaw_ = 0.0;  // heading at the foot-flat's onset, rad
+  Conditions stance_cond_;  // of the foot-flat's samples
+  // The foot-flat's alignment, and its attitude and gravity tracked through it (kTracked).
+  StanceTracker stance_;
+  bool defer_tracking_ = false;  // add_to_stance leaves the tracking to end_interval
 
   // Integration interval: k = 0 .. current, bounded by max_seg_n_.
   std::vector<Buffered> seg_;
@@ -360,7 +334,7 @@ class StrideEstimator {
   mutable bool att_euler_stale_ = false;   // attitude_.euler_rad is not that of attitude_.q
   mutable bool live_from_att_ = false;     // live_.att is attitude_ (a foot-flat sample)
   mutable bool live_euler_stale_ = false;  // live_.att.euler_rad is not that of live_.att.q
-  StanceAttitudeInputs att_in_;
+  StanceTracker::Inputs att_in_;
   std::vector<StrideResult> out_strides_;
   std::vector<TrajectoryPoint> out_traj_;
 };
