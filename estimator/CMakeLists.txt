@@ -5,6 +5,7 @@ add_library(gaitd_estimator
   src/calibration_sim.cpp
   src/estimator_settings.cpp
   src/gait_events.cpp
+  src/interval_integrator.cpp
   src/phase_detector.cpp
   src/stance_bias.cpp
   src/stance_tracker.cpp

@@ -17,7 +17,8 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
     : s_(settings),
       detector_(GyroPhaseDetector(settings.gyro_detector)),
       bias_(settings),
-      stance_(settings) {
+      stance_(settings),
+      interval_(settings) {
   const std::string err = s_.validate();
   if (!err.empty())
     throw std::invalid_argument("estimator settings: " + err);
@@ -41,11 +42,7 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
   }
   early_n_setting_ = early_n_;
   seg_.reserve(max_seg_n_ + end_n_ + 1);
-  xr_.reserve(seg_.capacity());
-  pv_.reserve(seg_.capacity());
-  ar_.reserve(seg_.capacity());
-  rho_.reserve(seg_.capacity());
-  rr_.reserve(seg_.capacity());
+  interval_.reserve(seg_.capacity());
   bounds_.reserve(static_cast<std::size_t>(s_.cycles_per_update));
   events_.reserve(seg_.capacity());
   recent_.reset(preroll_n_ + 2);  // add_to_stance holds at most preroll_n_ + 2
@@ -337,7 +334,7 @@ void StrideEstimator::start_motion() {
     emit_stance_point(k0);  // k = 0 belongs to the foot-flat
   k0.q = q0;
   seg_.push_back(k0);
-  xr_.clear();  // fill_xr forms x_k from k = 0
+  interval_.clear_x();  // x_k from k = 0
   early_done_ = false;
   early_out_ = false;
   for (std::size_t i = first + 1; i < recent_.size(); ++i)
@@ -398,19 +395,6 @@ void StrideEstimator::append_propagated_general(const ImuSample& s, std::uint64_
   const Buffered& prev = seg_.back();
   // q before emplace_back moves prev.
   append_with(s, index, prev.q * exp_rotation(step_rotation(prev.s, s)));  // propagate()
-}
-
-// x_k = A(q_k)ᵀ f_k (eq. 5 before the SLERP) for the samples propagated since the last call:
-// formed here, where the interval's samples are read, in a loop of independent steps, rather
-// than at the end of each propagation step (where it lengthened each sample's chain).
-void StrideEstimator::fill_xr() {
-  // The interval's size, its storage and the gain in locals: the compiler cannot tell that
-  // push_back leaves them alone, and would reload them every step.
-  const std::size_t n = seg_.size();
-  const Buffered* const seg = seg_.data();
-  const double gain = gain_int_;
-  for (std::size_t k = xr_.size(); k < n; ++k)
-    xr_.push_back(rotate_to_ref(seg[k].q, gain * seg[k].s.f_b));
 }
 
 void StrideEstimator::on_sample_in_motion(const ImuSample& s, std::uint64_t index, bool still) {
@@ -528,7 +512,8 @@ void StrideEstimator::describe_stride(Stride& r, const StrideStart& st, double t
 //      p_M = P_0 + b×P_1 + ½ b×(b×P_2),  P_n = Σ_k w_k τ_k^n x_k.
 void StrideEstimator::make_early(std::size_t onset) {
   early_done_ = true;
-  fill_xr();
+  interval_.fill_x(seg_.data(), seg_.size(), gain_int_);
+  const Eigen::Vector3d* const xr = interval_.x();
   const std::size_t m = seg_.size() - 1;
   const Buffered& b0 = seg_.front();
   const Buffered& bm = seg_[m];
@@ -542,7 +527,7 @@ void StrideEstimator::make_early(std::size_t onset) {
       const double t_cur = seg_[k].s.t_s, t_next = seg_[std::min(k + 1, m)].s.t_s;
       const double tau = t_cur - t0;
       const double w0 = 0.5 * (t_next - t_prev) * (half_span - tau), w1 = w0 * tau, w2 = w1 * tau;
-      const Eigen::Vector3d& x = xr_[k];
+      const Eigen::Vector3d& x = xr[k];
       p0 += w0 * x;
       p1 += w1 * x;
       p2 += w2 * x;
@@ -551,7 +536,7 @@ void StrideEstimator::make_early(std::size_t onset) {
   }
   Eigen::Vector3d f_r = Eigen::Vector3d::Zero();  // direction only: the gain does not matter
   for (std::size_t k = onset + settle_n_; k <= m; ++k)
-    f_r += xr_[k];
+    f_r += xr[k];
   double correction = 0.0;
   const Quaternion qe = end_error(f_r, m, correction);
   Eigen::Vector3d b = Eigen::Vector3d::Zero();  // r / T
@@ -599,12 +584,7 @@ GaitEventTimes StrideEstimator::stride_events(std::size_t from, std::size_t to, 
 // The error quaternion of an interval ending at k = m (end_interval, make_early), with f_r =
 // Σ A(q_k)ᵀ f_k over the settled samples of the end window (its direction is what counts).
 // End reference q_ref: the start attitude, or the tilt of f_M = A(q_m) f_r (eq. 4) with the
-// heading of q_m. Eq. (7): q^e = q_ref ⊗ q_m^-1, the short way round; `angle` is its rotation
-// angle. It is then weighted against the gyro, a Kalman gain for this one measurement:
-// w = σ_d² / (σ_d² + σ_m²), with σ_d = σ_b (t_M - t_0) the drift the gyro's remaining bias may
-// have built up over the interval and σ_m the error of the reference. σ_m = 0 (an exact end
-// condition, the paper's assumption) gives w = 1, eqs. (7–9) as written; w < 1 returns that
-// fraction of the error rotation.
+// heading of q_m; eq. (7) and its weight against the gyro: IntervalIntegrator::error.
 Quaternion StrideEstimator::end_error(const Eigen::Vector3d& f_r, std::size_t m,
                                       double& angle) const {
   const Buffered& b0 = seg_.front();
@@ -612,16 +592,7 @@ Quaternion StrideEstimator::end_error(const Eigen::Vector3d& f_r, std::size_t m,
   const Quaternion q_ref = s_.end_reference == EndReference::kStartAttitude
                                ? b0.q
                                : stance_.tilt_with_yaw(rotate_to_body(seg_[m].q, f_r), yaw_of(q_m));
-  Quaternion qe = q_ref * conjugate(q_m);
-  if (qe.q0 < 0.0)
-    qe = -qe;
-  angle = rotation_angle(qe);
-  const double sigma_d = s_.gyro_bias_sd_radps * (seg_[m].s.t_s - b0.s.t_s);
-  const double var_m = s_.end_tilt_sd_rad * s_.end_tilt_sd_rad;
-  const double weight = var_m > 0.0 ? sigma_d * sigma_d / (sigma_d * sigma_d + var_m) : 1.0;
-  if (weight < 1.0)
-    qe = normalized(slerp_from_identity(qe, weight));
-  return qe;
+  return interval_.error(q_ref, q_m, seg_[m].s.t_s - b0.s.t_s, angle);
 }
 
 // A motion longer than max_swing_s: report an invalid stride, drop the samples, and wait
@@ -659,21 +630,10 @@ void StrideEstimator::drop_interval() {
 // there, so that the SLERP spreads only the drift, not the last rotation of the foot as it
 // settles, and null velocity holds there exactly.
 void StrideEstimator::end_interval(std::size_t onset) {
-  fill_xr();
+  interval_.fill_x(seg_.data(), seg_.size(), gain_int_);
   const std::size_t m = seg_.size() - 1;
   const Buffered& b0 = seg_.front();
-  const double t0 = b0.s.t_s;
-  const double span = seg_[m].s.t_s - t0;
-  const double inv_span = span > 0.0 ? 1.0 / span : 0.0;
-  const double inv_m = 1.0 / static_cast<double>(m);
-  // Across a time discontinuity ρ_k may leave [0, 1] (a time stamp far off): it is clamped,
-  // which keeps the interval's numbers finite. Other intervals are left as computed.
-  const bool clamp_rho = (seg_cond_.reasons & kTimeDiscontinuity) != 0;
-  auto rho_of = [&](std::size_t k) {
-    const double rho =
-        span > 0.0 ? (seg_[k].s.t_s - t0) * inv_span : static_cast<double>(k) * inv_m;
-    return clamp_rho ? std::clamp(rho, 0.0, 1.0) : rho;
-  };
+  const Eigen::Vector3d* const xr = interval_.x();
 
   // The measured tilt at the end: the foot-flat's samples so far, less its settling ones,
   // each carried into the sensor frame at k = M by the propagated attitudes (the foot may
@@ -697,82 +657,18 @@ void StrideEstimator::end_interval(std::size_t onset) {
     if (!settled)
       continue;
     // x_k is A(q_k)ᵀ f_k when the gain is 1 (the default), exactly.
-    const Eigen::Vector3d fk_r =
-        gain_int_ == 1.0 ? xr_[k] : rotate_to_ref(seg_[k].q, seg_[k].s.f_b);
+    const Eigen::Vector3d fk_r = gain_int_ == 1.0 ? xr[k] : rotate_to_ref(seg_[k].q, seg_[k].s.f_b);
     f_r += fk_r;
     if (track)
       track_r += fk_r;
   }
   double correction = 0.0;
   const Quaternion qe = end_error(f_r, m, correction);
-  const SlerpFromIdentity slerp_path(qe);  // eq. (8), from [1, 0, 0, 0]
-
-  // Eqs. (8, 9): q^u_k = q^i_k ⊗ q_k, q^i_k = SLERP from [1,0,0,0] to q^e at ρ_k. The paper's
-  // ρ_k = k/M assumes a uniform rate; ρ_k = (t_k - t_0)/(t_M - t_0) is the same then and
-  // stays right when samples are unevenly spaced.
-  // Eq. (5): gravity-compensated acceleration in R; eq. (6) by the trapezoidal rule, with
-  // null velocity imposed at both ends by removing the linear drift of the velocity,
-  // v_k = v'_k - ρ_k v'_M (v' before the drift is removed, v'_0 = 0). Its position is
-  //   p_k = Σ_{j≤k} ½ T_j (v_{j-1} + v_j) = P'_k - R_k v'_M,
-  //   P'_k = Σ_{j≤k} ½ T_j (v'_{j-1} + v'_j),   R_k = Σ_{j≤k} ½ T_j (ρ_{j-1} + ρ_j),
-  // the same trapezoidal sums regrouped, so that one pass computes a_k, v'_k, P'_k and R_k,
-  // and p_k (like q^u_k) is formed only where it is read.
-  const Eigen::Vector3d g_r(0.0, 0.0, s_.gravity_mps2);
-  pv_.resize(m + 1);
-  rr_.resize(m + 1);
-  // When the correction is a small angle, as it nearly always is, a_k (eq. 5) is formed for
-  // every k first, in a loop of its own that the compiler takes two samples at a time
-  // (SlerpFromIdentity::rotate_to_ref_many), which small() allows for every ρ_k = rho_of(k)
-  // in [0, 1].
-  const bool slerp_small = s_.slerp && slerp_path.small();
-  if (slerp_small) {
-    ar_.resize(m + 1);
-    rho_.resize(m + 1);
-    for (std::size_t k = 0; k <= m; ++k)
-      rho_[k] = rho_of(k);
-    slerp_path.rotate_to_ref_many(rho_.data(), xr_.data(), g_r, ar_.data(), m + 1);
-  }
-  Eigen::Vector3d v_end = Eigen::Vector3d::Zero();  // v'_M
-  {
-    // The arrays through pointers of their own: the compiler cannot tell that the stores to
-    // pv_ and rr_ leave the vectors' own pointers alone, and would reload them every step.
-    const Buffered* const seg = seg_.data();
-    const Eigen::Vector3d* const xr = xr_.data();
-    const Eigen::Vector3d* const ar = ar_.data();
-    const double* const rho_k = rho_.data();
-    Eigen::Vector3d* const pv_k = pv_.data();
-    double* const rr_k = rr_.data();
-    Eigen::Vector3d a_prev = Eigen::Vector3d::Zero(), v = Eigen::Vector3d::Zero();
-    Eigen::Vector3d pv = Eigen::Vector3d::Zero();
-    double rho_prev = 0.0, r = 0.0;
-    for (std::size_t k = 0; k <= m; ++k) {
-      const double rho = slerp_small ? rho_k[k] : rho_of(k);
-      // A(q^u_k)ᵀ = A(q_k)ᵀ A(q^i_k)ᵀ: x_k = A(q_k)ᵀ f_k was formed by fill_xr, and two
-      // rotations cost less than forming q^u_k, which is formed only where it is read
-      // (qu_at).
-      const Eigen::Vector3d& fk_r = xr[k];
-      const Eigen::Vector3d a =
-          slerp_small
-              ? ar[k]
-              : Eigen::Vector3d((s_.slerp ? rotate_to_ref(slerp_path.at(rho), fk_r) : fk_r) - g_r);
-      if (k > 0) {
-        const double half_t = 0.5 * step_s(seg[k].s.t_s, seg[k - 1].s.t_s);
-        const Eigen::Vector3d v_next = v + half_t * (a_prev + a);
-        pv += half_t * (v + v_next);
-        v = v_next;
-        r += half_t * (rho_prev + rho);
-      }
-      pv_k[k] = pv;
-      rr_k[k] = r;
-      a_prev = a;
-      rho_prev = rho;
-    }
-    v_end = v;
-  }
-  auto p_at = [&](std::size_t k) { return Eigen::Vector3d(pv_[k] - rr_[k] * v_end); };
-  auto qu_at = [&](std::size_t k) {
-    return renormalized(s_.slerp ? slerp_path.at(rho_of(k)) * seg_[k].q : seg_[k].q);
-  };
+  // Across a time discontinuity ρ_k may leave [0, 1] (a time stamp far off): it is clamped,
+  // which keeps the interval's numbers finite. Other intervals are left as computed.
+  interval_.integrate(seg_.data(), m, qe, (seg_cond_.reasons & kTimeDiscontinuity) != 0);
+  auto p_at = [&](std::size_t k) { return interval_.p(k); };
+  auto qu_at = [&](std::size_t k) { return interval_.qu(k); };
   const Quaternion qu_m = qu_at(m);
 
   // Strides: one per gait cycle in the interval, from a foot-flat onset to the next. The

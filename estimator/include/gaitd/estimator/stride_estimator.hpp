@@ -29,6 +29,7 @@
 #include "gaitd/estimator/conditions.hpp"
 #include "gaitd/estimator/estimator_settings.hpp"
 #include "gaitd/estimator/gait_events.hpp"
+#include "gaitd/estimator/interval_integrator.hpp"
 #include "gaitd/estimator/phase_detector.hpp"
 #include "gaitd/estimator/quaternion.hpp"
 #include "gaitd/estimator/stance_bias.hpp"
@@ -140,15 +141,7 @@ class StrideEstimator {
     kMotion,     // inside an integration interval (propagating)
   };
 
-  struct Buffered {
-    Buffered() = default;
-    // For emplace_back (clang 14 has no C++20 parenthesised aggregate initialisation).
-    Buffered(const ImuSample& sample, std::uint64_t i, const Quaternion& attitude)
-        : s(sample), index(i), q(attitude) {}
-    ImuSample s;
-    std::uint64_t index = 0;
-    Quaternion q;  // propagated attitude q_k (eq. 3)
-  };
+  using Buffered = IntervalSample;  // a sample with its index and propagated attitude
 
   // A time step for the integrations, t1 - t0 (s) within [0, max_swing_s]: a sample whose
   // time went backwards is a zero-length step, and a gap longer than a motion may last is
@@ -159,7 +152,6 @@ class StrideEstimator {
   [[gnu::noinline]] void process_outside_motion(const ImuSample& sample, std::uint64_t index,
                                                 bool still);
   void check_sample(ImuSample& s);
-  void fill_xr();
   void on_still_in_stance(const ImuSample& s, std::uint64_t index);
   void on_moving_in_stance(const ImuSample& s, std::uint64_t index);
   void on_sample_in_motion(const ImuSample& s, std::uint64_t index, bool still);
@@ -263,11 +255,9 @@ class StrideEstimator {
 
   // Integration interval: k = 0 .. current, bounded by max_seg_n_.
   std::vector<Buffered> seg_;
-  // The specific force of seg_[k] in R along its propagated attitude, x_k = A(q_k)ᵀ (gain
-  // f_b,k), before the SLERP correction: formed once, by fill_xr, for eq. (5) in end_interval
-  // and for make_early. Kept beside seg_ (same indices), so that the foot-flat's buffers do
-  // not carry it; it may trail seg_ until fill_xr.
-  std::vector<Eigen::Vector3d> xr_;
+  // Its x_k (kept beside seg_, same indices, so that the foot-flat's buffers do not carry
+  // them; they may trail seg_ until fill_x), its correction and its integration (eqs. 5–9).
+  IntervalIntegrator interval_;
   Conditions seg_cond_;                      // of the interval's samples
   std::size_t heel_off_k_ = 0;               // index in seg_ of the detected heel-off
   std::size_t still_run_ = 0;                // consecutive still labels at the end
@@ -311,11 +301,7 @@ class StrideEstimator {
   GaitEventTimes stride_events(std::size_t from, std::size_t to, PositionAt&& p_at);
   std::vector<EarlyStride> out_early_;
 
-  // Work arrays for end_interval (kept to avoid allocations per stride).
-  std::vector<Eigen::Vector3d> pv_;  // P'_k: the position before the velocity's drift is removed
-  std::vector<double> rr_;           // R_k: the integral of ρ (p_k = P'_k - R_k v'_M)
-  std::vector<Eigen::Vector3d> ar_;  // a_k of eq. (5), when the SLERP is a small angle
-  std::vector<double> rho_;          // ρ_k, for ar_
+  // The strides of an interval (end_interval; kept to avoid allocations per stride).
   struct Bounds {
     std::size_t start, heel_off, end_time, end_state;
   };
