@@ -3,6 +3,7 @@ add_library(gaitd_estimator
   src/calibration.cpp
   src/calibration_fit.cpp
   src/calibration_sim.cpp
+  src/early_estimate.cpp
   src/estimator_settings.cpp
   src/gait_events.cpp
   src/interval_integrator.cpp

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "gaitd/estimator/early_estimate.hpp"
+
 namespace gaitd::est {
 namespace {
 
@@ -495,21 +497,9 @@ void StrideEstimator::describe_stride(Stride& r, const StrideStart& st, double t
 }
 
 // The early estimate, early_n_ samples into the new foot-flat (`onset` its first sample), at
-// k = M, the newest sample: the stride end_interval would give if the interval ended here,
-// from three sums over the interval's x_k (no rotation per sample; the interval goes on).
-//  - End reference, error quaternion (7) and its weight: as in end_interval, over the
-//    settled samples of the foot-flat so far. r = φ u is q^e's rotation vector.
-//  - SLERP (8, 9) turns x_k by ρ_k φ about u: R(ρφ) x = x + sin(ρφ) u×x + (1 - cos ρφ)
-//    u×(u×x) ≈ x + ρ r×x + ½ ρ² r×(r×x), with ρ_k = τ_k / T (τ_k = t_k - t_0,
-//    T = t_M - t_0). The terms left out are of the order (ρφ)³/6: 2e-5 of |x| at φ = 3°.
-//  - Eq. (5), a_k = R(ρ_k φ) x_k - g_r, the trapezoidal velocity v'_M = Σ c_k a_k (c_k the
-//    trapezoid's weights, (t_{k+1} - t_{k-1}) / 2 with t_{-1} = t_0, t_{M+1} = t_M), and the
-//    position (6) with the velocity's drift removed, p_M = P'_M - (T/2) v'_M. The trapezoid
-//    of the trapezoid is P'_M = Σ c_k (T - τ_k) a_k + ¼ Σ_k T_k² (a_k - a_{k-1})
-//    (T_k = t_k - t_{k-1}); the last sum, some micrometres, is left out, so that
-//      p_M = Σ w_k a_k,  w_k = c_k (T/2 - τ_k),
-//    where g_r drops out (Σ w_k = T²/2 - T²/2 = 0), and with b = r / T
-//      p_M = P_0 + b×P_1 + ½ b×(b×P_2),  P_n = Σ_k w_k τ_k^n x_k.
+// k = M, the newest sample: the stride end_interval would give if the interval ended here
+// (early_position, early_estimate.hpp), with the end reference, the error quaternion (7) and
+// its weight as in end_interval, over the settled samples of the foot-flat so far.
 void StrideEstimator::make_early(std::size_t onset) {
   early_done_ = true;
   interval_.fill_x(seg_.data(), seg_.size(), gain_int_);
@@ -517,36 +507,12 @@ void StrideEstimator::make_early(std::size_t onset) {
   const std::size_t m = seg_.size() - 1;
   const Buffered& b0 = seg_.front();
   const Buffered& bm = seg_[m];
-  const double span = bm.s.t_s - b0.s.t_s;
-  // P_n = Σ_k w_k τ_k^n x_k, w_k = c_k (T/2 - τ_k).
-  Eigen::Vector3d p0 = Eigen::Vector3d::Zero(), p1 = p0, p2 = p0;
-  {
-    const double t0 = b0.s.t_s, half_span = 0.5 * span;
-    double t_prev = t0;
-    for (std::size_t k = 0; k <= m; ++k) {
-      const double t_cur = seg_[k].s.t_s, t_next = seg_[std::min(k + 1, m)].s.t_s;
-      const double tau = t_cur - t0;
-      const double w0 = 0.5 * (t_next - t_prev) * (half_span - tau), w1 = w0 * tau, w2 = w1 * tau;
-      const Eigen::Vector3d& x = xr[k];
-      p0 += w0 * x;
-      p1 += w1 * x;
-      p2 += w2 * x;
-      t_prev = t_cur;
-    }
-  }
   Eigen::Vector3d f_r = Eigen::Vector3d::Zero();  // direction only: the gain does not matter
   for (std::size_t k = onset + settle_n_; k <= m; ++k)
     f_r += xr[k];
   double correction = 0.0;
   const Quaternion qe = end_error(f_r, m, correction);
-  Eigen::Vector3d b = Eigen::Vector3d::Zero();  // r / T
-  if (s_.slerp && span > 0.0) {
-    const double sn = qe.e.norm();
-    const double half_angle = std::atan2(sn, qe.q0);
-    b = (sn > 0.0 ? Eigen::Vector3d(qe.e * (2.0 * half_angle / sn)) : Eigen::Vector3d(2.0 * qe.e)) /
-        span;
-  }
-  const Eigen::Vector3d p_m = p0 + b.cross(p1) + 0.5 * b.cross(b.cross(p2));
+  const Eigen::Vector3d p_m = early_position(seg_.data(), xr, m, qe, s_.slerp);
 
   const Quaternion qu_m = s_.slerp ? renormalized(qe * bm.q) : renormalized(bm.q);
   EarlyStride r;
@@ -554,8 +520,9 @@ void StrideEstimator::make_early(std::size_t onset) {
   r.t_s = bm.s.t_s;
   describe_stride(r, first_stride_start([&] { return yaw_of(renormalized(b0.q)); }),
                   seg_[heel_off_k_].s.t_s, seg_[onset].s.t_s, p_m, yaw_of(qu_m), correction);
-  // Across a time stamp far off (a corrupt one: a step of 1e300 s, say) the weights of the
-  // sums above are not finite; the stride itself follows, invalid, and no estimate precedes it.
+  // Across a time stamp far off (a corrupt one: a step of 1e300 s, say) the weights of
+  // early_position's sums are not finite; the stride itself follows, invalid, and no estimate
+  // precedes it.
   if (!p_m.allFinite() || !std::isfinite(r.heading_change_rad) || !std::isfinite(correction))
     return;
   // Possibly a shuffle (its lift is not known here): no early estimate, since its stride may
