@@ -536,16 +536,15 @@ void StrideEstimator::make_early(std::size_t onset) {
 }
 
 // The gait events of the stride whose samples are seg_[from .. to] (gait_events.hpp), from
-// the rate less the bias subtracted in the interval and the positions p_at of end_interval.
-template <class PositionAt>
-GaitEventTimes StrideEstimator::stride_events(std::size_t from, std::size_t to, PositionAt&& p_at) {
+// the rate less the bias subtracted in the interval and the positions of its integration.
+GaitEventTimes StrideEstimator::stride_events(std::size_t from, std::size_t to) {
   const Buffered* const seg = seg_.data() + from;
   const Eigen::Vector3d b = b_int_;
   return events_.find(
       to - from + 1, [&](std::size_t j) { return seg[j].s.t_s; },
       [&](std::size_t j) { return Eigen::Vector3d(seg[j].s.omega_b - b); },
-      [&](std::size_t j) { return Eigen::Vector2d(p_at(from + j).template head<2>()); },
-      seg[0].s.t_s, seg[to - from].s.t_s);
+      [&](std::size_t j) { return Eigen::Vector2d(interval_.p(from + j).head<2>()); }, seg[0].s.t_s,
+      seg[to - from].s.t_s);
 }
 
 // The error quaternion of an interval ending at k = m (end_interval, make_early), with f_r =
@@ -634,90 +633,10 @@ void StrideEstimator::end_interval(std::size_t onset) {
   // Across a time discontinuity ρ_k may leave [0, 1] (a time stamp far off): it is clamped,
   // which keeps the interval's numbers finite. Other intervals are left as computed.
   interval_.integrate(seg_.data(), m, qe, (seg_cond_.reasons & kTimeDiscontinuity) != 0);
-  auto p_at = [&](std::size_t k) { return interval_.p(k); };
-  auto qu_at = [&](std::size_t k) { return interval_.qu(k); };
-  const Quaternion qu_m = qu_at(m);
-
-  // Strides: one per gait cycle in the interval, from a foot-flat onset to the next. The
-  // times are the detected onsets; positions and attitudes are taken where the foot is at
-  // rest (the end of the interval for the last stride).
-  std::vector<Bounds>& bounds = bounds_;
-  bounds.clear();
-  std::size_t start = 0, heel_off = heel_off_k_;
-  for (std::size_t i = 0; i < inner_ff_.size(); ++i) {
-    bounds.push_back({start, heel_off, inner_ff_[i], inner_ff_[i]});
-    start = inner_ff_[i];
-    heel_off = inner_heel_off_[i];
-  }
-  bounds.push_back({start, heel_off, onset, m});
-  // Shuffles (min_stride_m): one cycle per interval only, and not after an early estimate.
-  const bool may_shuffle = bounds.size() == 1 && !early_out_ && s_.min_stride_m > 0.0;
-  double pre_ic = kNaN;  // the IC before the stride: the previous stride's, after the first
-  for (std::size_t i = 0; i < bounds.size(); ++i) {
-    const Bounds& bd = bounds[i];
-    auto yaw_at_start = [&] { return yaw_of(qu_at(bd.start)); };
-    const Eigen::Vector3d p_start = p_at(bd.start), p_end = p_at(bd.end_state);
-    if (may_shuffle) {
-      const Eigen::Vector3d d = p_end - p_start;
-      double lift = 0.0;
-      for (std::size_t k = bd.start; k <= bd.end_state && lift < s_.shuffle_max_lift_m; ++k)
-        lift = std::max(lift, p_at(k).z() - p_start.z());
-      if (d.head<2>().norm() < s_.min_stride_m && lift < s_.shuffle_max_lift_m) {
-        // Folded into the stride that follows: its time, turn and displacement are that
-        // stride's (a shuffle is part of the stance, like a turn on the stance foot).
-        ++counters_.shuffles;
-        const StrideStart st = first_stride_start(yaw_at_start);
-        fold_ = {true, st.t_s, st.yaw_rad, st.d_r + d, st.cond};
-        continue;
-      }
-    }
-    const StrideStart st = i == 0 ? first_stride_start(yaw_at_start)
-                                  : StrideStart{seg_[bd.start].s.t_s, yaw_at_start(),
-                                                Eigen::Vector3d::Zero(), seg_cond_, pre_ic};
-    if (i == 0)
-      fold_.on = false;  // folded into this stride
-    const Quaternion qu_end = bd.end_state == m ? qu_m : qu_at(bd.end_state);
-    StrideResult r;
-    r.index = stride_index_++;
-    describe_stride(r, st, seg_[bd.heel_off].s.t_s, seg_[bd.end_time].s.t_s, p_end - p_start,
-                    yaw_of(qu_end), correction);
-    double zmax = 0.0;
-    for (std::size_t k = bd.start; k <= bd.end_state; ++k) {
-      zmax = std::max(zmax, p_at(k).z() - p_start.z());
-    }
-    r.max_clearance_m = zmax;
-    r.attitude_end = make_attitude(qu_end);
-    r.position_end_r = p_origin_r_ + p_end;
-    r.n_samples = static_cast<std::uint32_t>(bd.end_time - bd.heel_off + 1);
-    const GaitEventTimes ev = stride_events(bd.start, bd.end_state, p_at);
-    r.t_fc_s = ev.t_fc_s;
-    r.t_ic_s = ev.t_ic_s;
-    r.stride_time_s = r.t_ic_s - r.t_pre_ic_s;
-    r.stance_time_s = r.t_fc_s - r.t_pre_ic_s;
-    r.swing_time_s = r.t_ic_s - r.t_fc_s;
-    pre_ic = r.t_ic_s;
-    last_ic_t_ = r.t_ic_s;
-    last_end_t_ = r.t_end_s;
-    ++counters_.strides;
-    if (!r.valid())
-      ++counters_.invalid_strides;
-    out_strides_.push_back(r);
-  }
-
-  if (s_.emit_trajectory) {
-    // k = 0 was reported as a foot-flat sample already.
-    for (std::size_t k = 1; k <= m; ++k) {
-      TrajectoryPoint tp;
-      tp.sample_index = seg_[k].index;
-      tp.t_s = seg_[k].s.t_s;
-      tp.q = qu_at(k);
-      tp.p_seg_r = p_at(k);
-      tp.p_r = p_origin_r_ + tp.p_seg_r;
-      tp.seg_origin_index = b0.index;
-      tp.moving = k < onset;
-      out_traj_.push_back(tp);
-    }
-  }
+  const Quaternion qu_m = interval_.qu(m);
+  report_strides(onset, m, qu_m, correction);
+  if (s_.emit_trajectory)
+    report_trajectory(onset, m);
   if (live_from_att_)
     refresh_attitudes();  // live_ keeps the foot-flat attitude it had
   attitude_.q = qu_m;     // its Euler angles when read
@@ -730,7 +649,7 @@ void StrideEstimator::end_interval(std::size_t onset) {
   stance_.keep_heading_of(qu_m);
   stance_.start(qu_m, seg_[m].s.t_s);
   stance_seg_origin_index_ = b0.index;
-  stance_p_seg_ = p_at(m);
+  stance_p_seg_ = interval_.p(m);
   p_origin_r_ += stance_p_seg_;
   // Its samples up to M were reported as part of this interval already. Those tracked here
   // (track_r above) are not tracked again one by one.
@@ -747,6 +666,93 @@ void StrideEstimator::end_interval(std::size_t onset) {
   stance_cond_ = {};  // they were counted in this interval
   seg_.clear();
   state_ = State::kStance;
+}
+
+// The strides of the interval that end_interval has integrated, k = 0..m (`onset` the new
+// foot-flat's): one per gait cycle in the interval, from a foot-flat onset to the next. The
+// times are the detected onsets; positions and attitudes are taken where the foot is at rest
+// (the end of the interval, qu_m, for the last stride). A shuffle is folded into the stride
+// that follows it.
+void StrideEstimator::report_strides(std::size_t onset, std::size_t m, const Quaternion& qu_m,
+                                     double correction) {
+  std::vector<Bounds>& bounds = bounds_;
+  bounds.clear();
+  std::size_t start = 0, heel_off = heel_off_k_;
+  for (std::size_t i = 0; i < inner_ff_.size(); ++i) {
+    bounds.push_back({start, heel_off, inner_ff_[i], inner_ff_[i]});
+    start = inner_ff_[i];
+    heel_off = inner_heel_off_[i];
+  }
+  bounds.push_back({start, heel_off, onset, m});
+  // Shuffles (min_stride_m): one cycle per interval only, and not after an early estimate.
+  const bool may_shuffle = bounds.size() == 1 && !early_out_ && s_.min_stride_m > 0.0;
+  double pre_ic = kNaN;  // the IC before the stride: the previous stride's, after the first
+  for (std::size_t i = 0; i < bounds.size(); ++i) {
+    const Bounds& bd = bounds[i];
+    auto yaw_at_start = [&] { return yaw_of(interval_.qu(bd.start)); };
+    const Eigen::Vector3d p_start = interval_.p(bd.start), p_end = interval_.p(bd.end_state);
+    if (may_shuffle) {
+      const Eigen::Vector3d d = p_end - p_start;
+      double lift = 0.0;
+      for (std::size_t k = bd.start; k <= bd.end_state && lift < s_.shuffle_max_lift_m; ++k)
+        lift = std::max(lift, interval_.p(k).z() - p_start.z());
+      if (d.head<2>().norm() < s_.min_stride_m && lift < s_.shuffle_max_lift_m) {
+        // Folded into the stride that follows: its time, turn and displacement are that
+        // stride's (a shuffle is part of the stance, like a turn on the stance foot).
+        ++counters_.shuffles;
+        const StrideStart st = first_stride_start(yaw_at_start);
+        fold_ = {true, st.t_s, st.yaw_rad, st.d_r + d, st.cond};
+        continue;
+      }
+    }
+    const StrideStart st = i == 0 ? first_stride_start(yaw_at_start)
+                                  : StrideStart{seg_[bd.start].s.t_s, yaw_at_start(),
+                                                Eigen::Vector3d::Zero(), seg_cond_, pre_ic};
+    if (i == 0)
+      fold_.on = false;  // folded into this stride
+    const Quaternion qu_end = bd.end_state == m ? qu_m : interval_.qu(bd.end_state);
+    StrideResult r;
+    r.index = stride_index_++;
+    describe_stride(r, st, seg_[bd.heel_off].s.t_s, seg_[bd.end_time].s.t_s, p_end - p_start,
+                    yaw_of(qu_end), correction);
+    double zmax = 0.0;
+    for (std::size_t k = bd.start; k <= bd.end_state; ++k) {
+      zmax = std::max(zmax, interval_.p(k).z() - p_start.z());
+    }
+    r.max_clearance_m = zmax;
+    r.attitude_end = make_attitude(qu_end);
+    r.position_end_r = p_origin_r_ + p_end;
+    r.n_samples = static_cast<std::uint32_t>(bd.end_time - bd.heel_off + 1);
+    const GaitEventTimes ev = stride_events(bd.start, bd.end_state);
+    r.t_fc_s = ev.t_fc_s;
+    r.t_ic_s = ev.t_ic_s;
+    r.stride_time_s = r.t_ic_s - r.t_pre_ic_s;
+    r.stance_time_s = r.t_fc_s - r.t_pre_ic_s;
+    r.swing_time_s = r.t_ic_s - r.t_fc_s;
+    pre_ic = r.t_ic_s;
+    last_ic_t_ = r.t_ic_s;
+    last_end_t_ = r.t_end_s;
+    ++counters_.strides;
+    if (!r.valid())
+      ++counters_.invalid_strides;
+    out_strides_.push_back(r);
+  }
+}
+
+// The corrected trajectory of the interval that end_interval has integrated, k = 1..m.
+void StrideEstimator::report_trajectory(std::size_t onset, std::size_t m) {
+  // k = 0 was reported as a foot-flat sample already.
+  for (std::size_t k = 1; k <= m; ++k) {
+    TrajectoryPoint tp;
+    tp.sample_index = seg_[k].index;
+    tp.t_s = seg_[k].s.t_s;
+    tp.q = interval_.qu(k);
+    tp.p_seg_r = interval_.p(k);
+    tp.p_r = p_origin_r_ + tp.p_seg_r;
+    tp.seg_origin_index = seg_.front().index;
+    tp.moving = k < onset;
+    out_traj_.push_back(tp);
+  }
 }
 
 void StrideEstimator::refresh_attitudes() const {

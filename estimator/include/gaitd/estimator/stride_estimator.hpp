@@ -163,6 +163,8 @@ class StrideEstimator {
   Eigen::Vector3d step_rotation(const ImuSample& prev, const ImuSample& s) const;
   void append_with(const ImuSample& s, std::uint64_t index, Quaternion q);
   void end_interval(std::size_t onset);
+  void report_strides(std::size_t onset, std::size_t m, const Quaternion& qu_m, double correction);
+  void report_trajectory(std::size_t onset, std::size_t m);
   void make_early(std::size_t onset);
   Quaternion end_error(const Eigen::Vector3d& f_r, std::size_t m, double& angle) const;
   void drop_interval();
@@ -297,8 +299,7 @@ class StrideEstimator {
   template <class Stride>
   void describe_stride(Stride& r, const StrideStart& st, double t_heel_off, double t_end,
                        const Eigen::Vector3d& d_r, double yaw_end, double correction) const;
-  template <class PositionAt>
-  GaitEventTimes stride_events(std::size_t from, std::size_t to, PositionAt&& p_at);
+  GaitEventTimes stride_events(std::size_t from, std::size_t to);
   std::vector<EarlyStride> out_early_;
 
   // The strides of an interval (end_interval; kept to avoid allocations per stride).
