@@ -1,5 +1,6 @@
 // The settings of the stride estimator (StrideEstimator, stride_estimator.hpp) and the
-// conditions it counts. Each setting is described here, once.
+// conditions it counts. Each setting is described here, once; the units that take a part of
+// them (stance_bias.hpp, stance_tracker.hpp, interval_integrator.hpp) refer to these names.
 #pragma once
 
 #include <algorithm>

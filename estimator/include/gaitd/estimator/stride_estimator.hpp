@@ -15,12 +15,19 @@
 //  5. Gravity compensation (5): a_r,k = q^u_k ⊗ f_b,k ⊗ (q^u_k)^-1 - g_r; trapezoidal
 //     velocity with null velocity imposed at both ends by removing the linear drift
 //     v_M (t_k - t_0)/(t_M - t_0); trapezoidal position (6).
+//
+// StrideEstimator holds the state machine (foot-flat, motion), the buffers and the strides'
+// records; its parts are units of their own: the foot-flat detectors (phase_detector.hpp),
+// the gyro bias and accelerometer gain from the foot-flats (stance_bias.hpp), the alignment
+// and the tracking through the foot-flat (stance_tracker.hpp, step 1), the correction and
+// integration of an interval (interval_integrator.hpp, steps 3–5), the early estimate
+// (early_estimate.hpp), the gait events (gait_events.hpp), a stride's reasons and notes
+// (conditions.hpp) and the settings (estimator_settings.hpp).
 #pragma once
 
 #include <Eigen/Core>
 #include <algorithm>
 #include <cstdint>
-#include <limits>
 #include <span>
 #include <string>
 #include <variant>
