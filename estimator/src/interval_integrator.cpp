@@ -10,16 +10,16 @@ IntervalIntegrator::IntervalIntegrator(const EstimatorSettings& s)
       end_tilt_sd_rad_(s.end_tilt_sd_rad) {}
 
 void IntervalIntegrator::reserve(std::size_t n) {
-  x_.reserve(n);
+  xr_.reserve(n);
   pv_.reserve(n);
   ar_.reserve(n);
   rho_.reserve(n);
   rr_.reserve(n);
 }
 
-void IntervalIntegrator::fill_x(const IntervalSample* seg, std::size_t n, double gain) {
-  for (std::size_t k = x_.size(); k < n; ++k)
-    x_.push_back(rotate_to_ref(seg[k].q, gain * seg[k].s.f_b));
+void IntervalIntegrator::fill_xr(const IntervalSample* seg, std::size_t n, double gain) {
+  for (std::size_t k = xr_.size(); k < n; ++k)
+    xr_.push_back(rotate_to_ref(seg[k].q, gain * seg[k].s.f_b));
 }
 
 Quaternion IntervalIntegrator::error(const Quaternion& q_ref, const Quaternion& q_m, double span_s,
@@ -68,13 +68,13 @@ void IntervalIntegrator::integrate(const IntervalSample* seg, std::size_t m, con
     rho_.resize(m + 1);
     for (std::size_t k = 0; k <= m; ++k)
       rho_[k] = rho_of(k);
-    slerp_path.rotate_to_ref_many(rho_.data(), x_.data(), g_r, ar_.data(), m + 1);
+    slerp_path.rotate_to_ref_many(rho_.data(), xr_.data(), g_r, ar_.data(), m + 1);
   }
   Eigen::Vector3d v_end = Eigen::Vector3d::Zero();  // v'_M
   {
     // The arrays through pointers of their own: the compiler cannot tell that the stores to
     // pv_ and rr_ leave the vectors' own pointers alone, and would reload them every step.
-    const Eigen::Vector3d* const xr = x_.data();
+    const Eigen::Vector3d* const xr = xr_.data();
     const Eigen::Vector3d* const ar = ar_.data();
     const double* const rho_k = rho_.data();
     Eigen::Vector3d* const pv_k = pv_.data();
@@ -85,7 +85,7 @@ void IntervalIntegrator::integrate(const IntervalSample* seg, std::size_t m, con
     double rho_prev = 0.0, r = 0.0;
     for (std::size_t k = 0; k <= m; ++k) {
       const double rho = slerp_small ? rho_k[k] : rho_of(k);
-      // A(q^u_k)ᵀ = A(q_k)ᵀ A(q^i_k)ᵀ: x_k = A(q_k)ᵀ f_k was formed by fill_x, and two
+      // A(q^u_k)ᵀ = A(q_k)ᵀ A(q^i_k)ᵀ: x_k = A(q_k)ᵀ f_k was formed by fill_xr, and two
       // rotations cost less than forming q^u_k, which is formed only where it is read (qu).
       const Eigen::Vector3d& fk_r = xr[k];
       const Eigen::Vector3d a =

@@ -336,7 +336,7 @@ void StrideEstimator::start_motion() {
     emit_stance_point(k0);  // k = 0 belongs to the foot-flat
   k0.q = q0;
   seg_.push_back(k0);
-  interval_.clear_x();  // x_k from k = 0
+  interval_.clear_xr();  // x_k from k = 0
   early_done_ = false;
   early_out_ = false;
   for (std::size_t i = first + 1; i < recent_.size(); ++i)
@@ -502,8 +502,8 @@ void StrideEstimator::describe_stride(Stride& r, const StrideStart& st, double t
 // its weight as in end_interval, over the settled samples of the foot-flat so far.
 void StrideEstimator::make_early(std::size_t onset) {
   early_done_ = true;
-  interval_.fill_x(seg_.data(), seg_.size(), gain_int_);
-  const Eigen::Vector3d* const xr = interval_.x();
+  interval_.fill_xr(seg_.data(), seg_.size(), gain_int_);
+  const Eigen::Vector3d* const xr = interval_.xr();
   const std::size_t m = seg_.size() - 1;
   const Buffered& b0 = seg_.front();
   const Buffered& bm = seg_[m];
@@ -596,10 +596,10 @@ void StrideEstimator::drop_interval() {
 // there, so that the SLERP spreads only the drift, not the last rotation of the foot as it
 // settles, and null velocity holds there exactly.
 void StrideEstimator::end_interval(std::size_t onset) {
-  interval_.fill_x(seg_.data(), seg_.size(), gain_int_);
+  interval_.fill_xr(seg_.data(), seg_.size(), gain_int_);
   const std::size_t m = seg_.size() - 1;
   const Buffered& b0 = seg_.front();
-  const Eigen::Vector3d* const xr = interval_.x();
+  const Eigen::Vector3d* const xr = interval_.xr();
 
   // The measured tilt at the end: the foot-flat's samples so far, less its settling ones,
   // each carried into the sensor frame at k = M by the propagated attitudes (the foot may

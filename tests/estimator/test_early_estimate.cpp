@@ -35,12 +35,12 @@ TEST(EarlyEstimate, PositionAgreesWithTheIntegratedInterval) {
   const std::vector<IntervalSample> seg = stride();
   const std::size_t m = seg.size() - 1;
   IntervalIntegrator it{EstimatorSettings{}};
-  it.fill_x(seg.data(), seg.size(), 1.0);
+  it.fill_xr(seg.data(), seg.size(), 1.0);
   for (const double deg : {0.0, 1.0, 3.0, 7.5}) {
     const Quaternion qe =
         from_axis_angle(Eigen::Vector3d(0.3, -1.0, 0.4).normalized(), deg * kDegToRad);
     it.integrate(seg.data(), m, qe, false);
-    const Eigen::Vector3d p = early_position(seg.data(), it.x(), m, qe, true);
+    const Eigen::Vector3d p = early_position(seg.data(), it.xr(), m, qe, true);
     // To second order in the angle φ: what is left is of the order φ³ (gravity turned by the
     // correction, integrated over the interval) and the trapezoid's last sum (micrometres).
     const double phi = deg * kDegToRad;
@@ -50,10 +50,10 @@ TEST(EarlyEstimate, PositionAgreesWithTheIntegratedInterval) {
   // Without the correction the sums give the uncorrected integration.
   const Quaternion qe = from_axis_angle(Eigen::Vector3d::UnitY(), 3.0 * kDegToRad);
   it.integrate(seg.data(), m, Quaternion::identity(), false);
-  const Eigen::Vector3d p = early_position(seg.data(), it.x(), m, qe, false);
+  const Eigen::Vector3d p = early_position(seg.data(), it.xr(), m, qe, false);
   EXPECT_NEAR((p - it.p(m)).norm(), 0.0, 5e-6);
   // ... which a 3° correction moves by centimetres.
-  EXPECT_GT((p - early_position(seg.data(), it.x(), m, qe, true)).norm(), 0.01);
+  EXPECT_GT((p - early_position(seg.data(), it.xr(), m, qe, true)).norm(), 0.01);
 }
 
 }  // namespace

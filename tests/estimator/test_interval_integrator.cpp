@@ -33,9 +33,9 @@ IntervalIntegrator integrated(const std::vector<IntervalSample>& seg, const Quat
   EstimatorSettings s;
   IntervalIntegrator it(s);
   it.reserve(seg.size());
-  it.clear_x();
-  it.fill_x(seg.data(), seg.size() / 2, 1.0);  // in two parts, as samples come
-  it.fill_x(seg.data(), seg.size(), 1.0);
+  it.clear_xr();
+  it.fill_xr(seg.data(), seg.size() / 2, 1.0);  // in two parts, as samples come
+  it.fill_xr(seg.data(), seg.size(), 1.0);
   it.integrate(seg.data(), seg.size() - 1, qe, false);
   return it;
 }
@@ -46,9 +46,9 @@ TEST(IntervalIntegrator, SpecificForceInTheReferenceFrame) {
   s.f_b = Eigen::Vector3d(1, 0, 0);
   const std::vector<IntervalSample> seg{{s, 0, q}, {s, 1, Quaternion::identity()}};
   IntervalIntegrator it{EstimatorSettings{}};
-  it.fill_x(seg.data(), 2, 2.0);
-  EXPECT_NEAR((it.x()[0] - Eigen::Vector3d(0, 2, 0)).norm(), 0.0, 1e-15);
-  EXPECT_NEAR((it.x()[1] - Eigen::Vector3d(2, 0, 0)).norm(), 0.0, 1e-15);
+  it.fill_xr(seg.data(), 2, 2.0);
+  EXPECT_NEAR((it.xr()[0] - Eigen::Vector3d(0, 2, 0)).norm(), 0.0, 1e-15);
+  EXPECT_NEAR((it.xr()[1] - Eigen::Vector3d(2, 0, 0)).norm(), 0.0, 1e-15);
 }
 
 TEST(IntervalIntegrator, PositionFromRestToRest) {

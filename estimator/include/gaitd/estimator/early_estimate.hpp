@@ -24,7 +24,7 @@
 namespace gaitd::est {
 
 // p_M in R relative to k = 0, m (as IntervalIntegrator::p(M) to second order in the SLERP's
-// angle), of the samples seg[0..M] with x[k] = x_k (IntervalIntegrator::x), for the error
+// angle), of the samples seg[0..M] with x[k] = x_k (IntervalIntegrator::xr), for the error
 // quaternion qe of eq. (7); slerp false: no correction (qe is not read).
 Eigen::Vector3d early_position(const IntervalSample* seg, const Eigen::Vector3d* x, std::size_t m,
                                const Quaternion& qe, bool slerp);

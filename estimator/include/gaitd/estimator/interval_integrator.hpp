@@ -40,11 +40,11 @@ class IntervalIntegrator {
   void reserve(std::size_t n);
 
   // x_k = A(q_k)ᵀ (gain f_b,k) for the samples seg[k], k < n, that came since the last call
-  // (since clear_x(): from k = 0): formed where the interval's samples are read, in a loop of
+  // (since clear_xr(): from k = 0): formed where the interval's samples are read, in a loop of
   // independent steps, rather than at the end of each propagation step.
-  void clear_x() { x_.clear(); }
-  void fill_x(const IntervalSample* seg, std::size_t n, double gain);
-  const Eigen::Vector3d* x() const { return x_.data(); }
+  void clear_xr() { xr_.clear(); }
+  void fill_xr(const IntervalSample* seg, std::size_t n, double gain);
+  const Eigen::Vector3d* xr() const { return xr_.data(); }
 
   // Eq. (7): q^e = q_ref ⊗ q_M^-1, the short way round, for an interval of span_s (t_M - t_0,
   // s); `angle` is its rotation angle. It is then weighted against the gyro, a Kalman gain
@@ -60,8 +60,8 @@ class IntervalIntegrator {
   // clamp_rho: ρ_k is clamped to [0, 1] (across a time discontinuity, where it may leave it).
   // seg must stay where it is while p() and qu() are read.
   void integrate(const IntervalSample* seg, std::size_t m, const Quaternion& qe, bool clamp_rho);
-  // After integrate: the position p_k in R relative to k = 0 (eq. 6), m, and the corrected
-  // attitude q^u_k (eq. 9).
+  // After integrate: p_k, the position in R relative to k = 0 (eq. 6), m; q^u_k, the
+  // corrected attitude (eq. 9).
   Eigen::Vector3d p(std::size_t k) const { return Eigen::Vector3d(pv_[k] - rr_[k] * v_end_); }
   Quaternion qu(std::size_t k) const {
     return renormalized(slerp_ ? slerp_path_.at(rho_of_(k)) * rho_of_.seg[k].q : rho_of_.seg[k].q);
@@ -91,8 +91,8 @@ class IntervalIntegrator {
   double end_tilt_sd_rad_;     // σ_m
 
   // The specific force of seg[k] in R along its propagated attitude, x_k = A(q_k)ᵀ (gain
-  // f_b,k), before the SLERP correction (fill_x): for eq. (5) and for the early estimate.
-  std::vector<Eigen::Vector3d> x_;
+  // f_b,k), before the SLERP correction (fill_xr): for eq. (5) and for the early estimate.
+  std::vector<Eigen::Vector3d> xr_;
   std::vector<Eigen::Vector3d> pv_;  // P'_k: the position before the velocity's drift is removed
   std::vector<double> rr_;           // R_k: the integral of ρ (p_k = P'_k - R_k v'_M)
   std::vector<Eigen::Vector3d> ar_;  // a_k of eq. (5), when the SLERP is a small angle

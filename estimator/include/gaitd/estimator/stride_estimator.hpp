@@ -265,7 +265,7 @@ class StrideEstimator {
   // Integration interval: k = 0 .. current, bounded by max_seg_n_.
   std::vector<Buffered> seg_;
   // Its x_k (kept beside seg_, same indices, so that the foot-flat's buffers do not carry
-  // them; they may trail seg_ until fill_x), its correction and its integration (eqs. 5–9).
+  // them; they may trail seg_ until fill_xr), its correction and its integration (eqs. 5–9).
   IntervalIntegrator interval_;
   Conditions seg_cond_;                      // of the interval's samples
   std::size_t heel_off_k_ = 0;               // index in seg_ of the detected heel-off
