@@ -101,6 +101,16 @@ motion capture exactly as gaitmap above; 0 % is the same file without drops. Tab
 seed, samples dropped, longest gap, matched strides, MAE and bias (all matched strides and
 valid only), the change in MAE against 0 %, invalid matched strides with their reasons,
 strides with the "gap" note (JSON field notes) and the total of samples_lost, where present.
+--gap-fill measures what the lost signal costs, apart from how gaitd bridges it: the dropped
+samples are written back, reconstructed, so gaitd sees no gap. linear: the straight line
+between the two samples around the gap (what gaitd's bridge integrates). cubic: a cubic
+Hermite with central-difference slopes at the two samples around the gap (the samples next
+to them, across the gap). true-rate / true-force: linear, but the true rate (or specific
+force) kept, so the other one alone is lost. previous-cycle: the same foot's signal one
+stride earlier (period = the last stride before the gap in the lossless run, end to end;
+shift within +-15 % of it by the least squares fit of the 10 samples before the gap and the
+one after, gyro in units of 100 deg/s, acc of 10 m/s2), plus the straight line that makes
+it meet the two samples around the gap; where no period is known, linear.
 
 Options: --json FILE writes the summary figures; --plots DIR writes gaitmap_scatter.png,
 gaitmap_bland_altman.png, xio_short_path.png, xio_long_path.png, ipol_legs.png;
@@ -144,6 +154,7 @@ FOOT_SHORT = {"left_sensor": "left", "right_sensor": "right"}
 MARKER = {"left_sensor": "L", "right_sensor": "R"}
 AXES = ("gyr_x", "gyr_y", "gyr_z", "acc_x", "acc_y", "acc_z")
 GAP_CSV_HEADER = "time_s,gyro_x,gyro_y,gyro_z,acc_x,acc_y,acc_z"
+GAP_FILLS = ("none", "linear", "cubic", "true-rate", "true-force", "previous-cycle")
 XIO_TIME_COLUMN = "Time (s)"
 XIO_WALKS = (("xio_short", "short_walk.csv"), ("xio_long", "long_walk.csv"))
 IPOL_SIDES = (("lf", "Left"), ("rf", "Right"))
@@ -202,6 +213,10 @@ def parse_args(argv):
                    help="--gaps: sample loss, %% (default: %(default)s)")
     p.add_argument("--gap-seeds", type=int, default=3,
                    help="--gaps: seeds per loss rate, 1..N (default: %(default)s)")
+    p.add_argument("--gap-fill", choices=GAP_FILLS, default="none",
+                   help="--gaps: what stands in for the dropped samples: none (left out: "
+                        "gaitd bridges the gap), or a reconstruction written in their place "
+                        "(see the module's help; default: %(default)s)")
     p.add_argument("--json", metavar="FILE", help="write the summary figures as JSON")
     p.add_argument("--plots", metavar="DIR", help="write the PNG figures into DIR")
     p.add_argument("--check", metavar="LIMITS", help="compare the summary with a limits file")
@@ -1496,19 +1511,78 @@ def longest_run(mask):
     return best
 
 
-def write_gap_recording(path, imu, foot, drop, loss_pct, seed):
+def gap_bursts(drop):
+    """(first, end) of each run of dropped samples: drop[first:end] all True."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], drop.astype(np.int8), [0]])))
+    return list(zip(edges[0::2], edges[1::2]))
+
+
+def fill_gaps(t, y, drop, mode, period_ends=()):
+    """Y (n x 6: gyro, acc) with its dropped samples reconstructed as --gap-fill MODE says
+    (the module's help). The bursts never touch either end of the recording (gap_mask)."""
+    out = y.copy()
+    kept = np.flatnonzero(~drop)
+    scale = np.array([1 / 100.0] * 3 + [1 / 10.0] * 3)
+    for j, e in gap_bursts(drop):
+        a, b = j - 1, e  # the kept samples around the gap
+        s = ((t[j:e] - t[a]) / (t[b] - t[a]))[:, None]
+        line = out[a] + s * (out[b] - out[a])
+        if mode == "cubic":
+            i = np.searchsorted(kept, a)  # kept[i] == a, kept[i + 1] == b
+            aa, bb = kept[max(i - 1, 0)], kept[min(i + 2, kept.size - 1)]
+            m0 = (out[b] - out[aa]) / (t[b] - t[aa])
+            m1 = (out[bb] - out[a]) / (t[bb] - t[a])
+            h = t[b] - t[a]
+            out[j:e] = ((2 * s**3 - 3 * s**2 + 1) * out[a] + (s**3 - 2 * s**2 + s) * h * m0
+                        + (3 * s**2 - 2 * s**3) * out[b] + (s**3 - s**2) * h * m1)
+        elif mode == "true-rate":
+            out[j:e, 3:] = line[:, 3:]
+        elif mode == "true-force":
+            out[j:e, :3] = line[:, :3]
+        elif mode == "previous-cycle":
+            past = [x for x in period_ends if x < t[a]]
+            period = past[-1] - past[-2] if len(past) >= 2 else 0.0
+            lo = int(0.85 * period * GAITMAP_RATE_HZ)
+            hi = int(1.15 * period * GAITMAP_RATE_HZ)
+            fit = list(range(a - 9, a + 1)) + [b]
+            best = None
+            for tau in range(max(lo, 1), hi + 1):
+                if a - 9 - tau < 0:
+                    break
+                cost = float(np.sum(((out[fit] - out[[k - tau for k in fit]]) * scale) ** 2))
+                if best is None or cost < best[0]:
+                    best = (cost, tau)
+            if best is None:
+                out[j:e] = line
+            else:
+                cyc = out[j - best[1] - 1:e - best[1] + 1]
+                ra, rb = out[a] - cyc[0], out[b] - cyc[-1]
+                out[j:e] = cyc[1:-1] + ra + s * (rb - ra)
+        else:
+            out[j:e] = line
+    return out
+
+
+def write_gap_recording(path, imu, foot, drop, loss_pct, seed, fill="none", period_ends=()):
     """Test data for the gap experiment: gaitmap's FOOT in gaitd's own CSV with a time column
-    (time_s = sample index / 204.8 Hz; deg/s, m/s2) and the samples of DROP left out."""
-    table = np.column_stack([imu["index"] / GAITMAP_RATE_HZ] + [imu[(foot, a)] for a in AXES])
+    (time_s = sample index / 204.8 Hz; deg/s, m/s2) and the samples of DROP left out, or
+    reconstructed as FILL says (fill_gaps)."""
+    t = imu["index"] / GAITMAP_RATE_HZ
+    y = np.column_stack([imu[(foot, a)] for a in AXES])
+    if fill != "none":
+        y = fill_gaps(t, y, drop, fill, period_ends)
+        drop = np.zeros_like(drop)
+    table = np.column_stack([t, y])
     with open(path, "w") as f:
         f.write(GAP_CSV_HEADER + "\n")
         f.write(f"# gaitmap imu_sample {foot}: time_s = index / 204.8 Hz, {loss_pct:g} % of "
-                f"the samples dropped (seed {seed}); gyro deg/s, acc m/s^2\n")
+                f"the samples dropped (seed {seed}, --gap-fill {fill}); gyro deg/s, "
+                f"acc m/s^2\n")
         for row in table[~drop]:
             f.write(",".join(repr(float(v)) for v in row) + "\n")
 
 
-def gap_run(ctx, gref, loss_pct, seed, foot):
+def gap_run(ctx, gref, loss_pct, seed, foot, fill="none", period_ends=()):
     """Write gaitmap's FOOT with loss_pct % of its samples dropped; run gaitd-offline on it."""
     imu = gref["imu"]
     n = imu["index"].size
@@ -1519,7 +1593,7 @@ def gap_run(ctx, gref, loss_pct, seed, foot):
             else np.zeros(n, dtype=bool))
     tag = f"gaps_{loss_pct:g}_{seed}_{foot}"
     path = os.path.join(ctx["workdir"], tag + ".csv")
-    write_gap_recording(path, imu, foot, drop, loss_pct, seed)
+    write_gap_recording(path, imu, foot, drop, loss_pct, seed, fill, period_ends)
     strides, _, summary = run_gaitd(
         ctx["binary"], ["--input", path, "--gyro-unit", "deg/s", "--accel-unit", "m/s2"],
         ctx["passthrough"], os.path.join(ctx["workdir"], tag + "_strides.jsonl"), path)
@@ -1532,8 +1606,12 @@ def gap_run(ctx, gref, loss_pct, seed, foot):
 def evaluate_gaps(args, ctx):
     gref = gaitmap_reference(args)
     cases = [(0.0, 0)] + [(r, s) for r in args.gap_rates for s in range(1, args.gap_seeds + 1)]
-    jobs = {(r, s, foot): (gap_run, ctx, gref, r, s, foot) for r, s in cases for foot in FEET}
-    runs = run_all(ctx, jobs)
+    # The lossless runs first: previous-cycle takes its periods from their strides.
+    runs = run_all(ctx, {(0.0, 0, foot): (gap_run, ctx, gref, 0.0, 0, foot) for foot in FEET})
+    ends = {foot: [st["t_end_s"] for st in runs[(0.0, 0, foot)]["strides"]] for foot in FEET}
+    runs.update(run_all(ctx, {(r, s, foot): (gap_run, ctx, gref, r, s, foot, args.gap_fill,
+                                             ends[foot])
+                              for r, s in cases[1:] for foot in FEET}))
     has_fields = any("notes" in st or "samples_lost" in st
                      for run in runs.values() for st in run["strides"])
     rows = []
@@ -1572,7 +1650,11 @@ def report_gaps(rows, args):
            "Both feet, time column = sample index / 204.8 s, `gaitd-offline --input F "
            "--gyro-unit deg/s --accel-unit m/s2` (time from the column), scored against motion "
            "capture as the gaitmap evaluation. Bursts of 1–10 samples, independent per foot; "
-           "ΔMAE against the 0 % row; MAE over every matched stride, valid or not.", ""]
+           "ΔMAE against the 0 % row; MAE over every matched stride, valid or not. "
+           + ("The dropped samples are left out (gaitd bridges the gaps)."
+              if args.gap_fill == "none" else
+              f"The dropped samples are written back reconstructed (`--gap-fill "
+              f"{args.gap_fill}`), so gaitd sees no gap."), ""]
     t = []
     for r in rows:
         t.append([f"{r['loss_pct']:g}", r["seed"] or "—",
@@ -1686,7 +1768,8 @@ def main(argv):
             print(f"# gaitd: the gap experiment\n\n{head}")
             print(report_gaps(rows, args))
             if args.json:
-                write_json(args.json, {"gaps": rows, "gaitd_offline": src,
+                write_json(args.json, {"gaps": rows, "gap_fill": args.gap_fill,
+                                       "gaitd_offline": src,
                                        "passthrough": args.passthrough, "commit": commit})
             print(f"{PROG}: {len(rows) * len(FEET)} runs in "
                   f"{time.monotonic() - started:.1f} s", file=sys.stderr)
