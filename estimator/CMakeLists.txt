@@ -6,6 +6,7 @@ add_library(gaitd_estimator
   src/early_estimate.cpp
   src/estimator_settings.cpp
   src/gait_events.cpp
+  src/gap_fill.cpp
   src/interval_integrator.cpp
   src/phase_detector.cpp
   src/stance_bias.cpp

@@ -77,6 +77,7 @@ constexpr auto kEstimatorKeys = std::to_array<std::string_view>({"detector",
                                                                  "shuffle_max_lift_m",
                                                                  "max_swing_s",
                                                                  "max_sample_gap_s",
+                                                                 "gap_fill",
                                                                  "midpoint_rate",
                                                                  "gyro_bias_sd_dps",
                                                                  "end_tilt_sd_deg",
@@ -531,6 +532,8 @@ class Reader {
     opt_number(t, p, "shuffle_max_lift_m", &s.shuffle_max_lift_m, Bound::kNonNegative);
     opt_number(t, p, "max_swing_s", &s.max_swing_s, Bound::kPositive);
     opt_number(t, p, "max_sample_gap_s", &s.max_sample_gap_s, Bound::kPositive);
+    if (opt_word(t, p, "gap_fill", {"cycle", "line"}, &w))
+      s.gap_fill = w == "line" ? est::GapFill::kLine : est::GapFill::kCycle;
     opt_bool(t, p, "midpoint_rate", &s.midpoint_rate);
     double sd = 0.0;
     if (opt_number(t, p, "gyro_bias_sd_dps", &sd, Bound::kNonNegative))

@@ -114,6 +114,7 @@ class Parser {
     o_.settings.rest_bias = !no_rest_bias_;
     if (shoe_fixed_)
       o_.settings.shoe_detector.adaptive = false;
+    o_.settings.gap_fill = gap_fill_ == "line" ? est::GapFill::kLine : est::GapFill::kCycle;
     o_.settings.stance_alignment =
         stance_alignment_ == "mean" ? est::StanceAlignment::kMean : est::StanceAlignment::kTracked;
     o_.sim.quality = *est::sim::parse_quality(o_.sim.quality_name);  // checked by IsMember
@@ -425,6 +426,14 @@ class Parser {
     setting("--max-gap", &s.max_sample_gap_s, 1.0, "s",
             "Lost samples up to this long are bridged (the stride kept, noted \"gap\"); a larger "
             "step between time stamps is a time jump (the stride is invalid), s");
+    app_.add_option("--gap-fill", gap_fill_,
+                    "What stands in for the samples lost in a bridged gap: cycle = inside a "
+                    "motion the foot's previous cycle fitted to the gap, elsewhere the straight "
+                    "line; line = the straight line between the samples around the gap "
+                    "[default: cycle]")
+        ->check(quiet(CLI::IsMember({"cycle", "line"})))
+        ->type_name("cycle|line")
+        ->group(kEstimator);
     setting(
         "--min-stride", &s.min_stride_m, 1.0, "m",
         "A motion that moves the foot less than this and lifts it less than --shuffle-lift is a "
@@ -548,6 +557,7 @@ class Parser {
   bool no_midpoint_rate_ = false;
   bool no_rest_bias_ = false;
   bool shoe_fixed_ = false;
+  std::string gap_fill_ = "cycle";
   std::string stance_alignment_ = "tracked";
   // The input options converted by finish().
   std::string format_name_ = "auto";

@@ -2,12 +2,18 @@
 
 #include <algorithm>
 #include <cmath>
+#include <initializer_list>
+#include <iterator>
 #include <stdexcept>
 
 #include "gaitd/estimator/early_estimate.hpp"
 
 namespace gaitd::est {
 namespace {
+
+// A gap inside a motion is fitted to the previous cycle over this many samples of the
+// interval before it, and the sample before and the one after it (gap_fill.hpp).
+constexpr std::size_t kGapFitSamples = 10;
 
 Attitude make_attitude(const Quaternion& q) {
   return {q, to_euler(q)};
@@ -44,6 +50,9 @@ StrideEstimator::StrideEstimator(const EstimatorSettings& settings)
   }
   early_n_setting_ = early_n_;
   seg_.reserve(max_seg_n_ + end_n_ + 1);
+  prev_seg_.reserve(seg_.capacity());
+  gap_fit_.reserve(kGapFitSamples + 1);
+  gap_out_.reserve(static_cast<std::size_t>(std::ceil(s_.max_sample_gap_s * s_.rate_hz)) + 1);
   interval_.reserve(seg_.capacity());
   bounds_.reserve(static_cast<std::size_t>(s_.cycles_per_update));
   events_.reserve(seg_.capacity());
@@ -138,6 +147,11 @@ void StrideEstimator::check_sample(ImuSample& s) {
       if (missing >= 1.0 || counter_gap) {
         s.flags |= kGap;
         s.lost = static_cast<std::uint32_t>(std::max(1.0, missing));
+        // Reconstructed where the time step leaves room for them (feed_after_gap).
+        if (missing >= 1.0) {
+          gap_n_ = s.lost;
+          gap_before_ = GapPoint{prev_t_, last_good_omega_, last_good_f_};
+        }
         ++counters_.gaps_bridged;
         counters_.samples_lost += s.lost;
       }
@@ -182,10 +196,58 @@ void StrideEstimator::check_sample(ImuSample& s) {
     ++counters_.missing_channel;
 }
 
+// The gap_n_ samples lost between gap_before_ and `after`, evenly spaced in time: inside a
+// motion from the previous cycle (fill_from_cycle), else the straight line. The cycle is the
+// previous interval (prev_seg_) and the current one (seg_, which trails the input by the
+// detector's delay), read by time.
+void StrideEstimator::make_gap_samples(const ImuSample& after) {
+  const std::uint32_t n = gap_n_;
+  gap_n_ = 0;
+  gap_out_.resize(n);
+  const double h = (after.t_s - gap_before_.t_s) / static_cast<double>(n + 1);
+  for (std::uint32_t j = 0; j < n; ++j)
+    gap_out_[j].t_s = gap_before_.t_s + static_cast<double>(j + 1) * h;
+  const GapPoint b{after.t_s, after.omega_b, after.f_b};
+  if (s_.gap_fill != GapFill::kCycle || state_ != State::kMotion || prev_seg_.empty()) {
+    fill_linear(gap_before_, b, gap_out_);
+    return;
+  }
+  gap_fit_.clear();
+  const std::size_t first = seg_.size() > kGapFitSamples ? seg_.size() - kGapFitSamples : 0;
+  for (std::size_t k = first; k < seg_.size(); ++k) {
+    const ImuSample& x = seg_[k].s;
+    if (x.t_s < gap_before_.t_s)
+      gap_fit_.push_back({x.t_s, x.omega_b, x.f_b});
+  }
+  gap_fit_.push_back(gap_before_);
+  auto cycle = [this](double t, GapPoint& p) {
+    for (const std::vector<Buffered>* buf : {&prev_seg_, &seg_}) {
+      const std::vector<Buffered>& v = *buf;
+      if (v.empty() || t < v.front().s.t_s || t > v.back().s.t_s)
+        continue;
+      auto it = std::upper_bound(v.begin(), v.end(), t,
+                                 [](double x, const Buffered& e) { return x < e.s.t_s; });
+      if (it == v.end())
+        --it;
+      const ImuSample& hi = it->s;
+      const ImuSample& lo = it == v.begin() ? hi : std::prev(it)->s;
+      const double span = hi.t_s - lo.t_s;
+      const double w = span > 0.0 ? (t - lo.t_s) / span : 0.0;
+      p.t_s = t;
+      p.omega_b = lo.omega_b + w * (hi.omega_b - lo.omega_b);
+      p.f_b = lo.f_b + w * (hi.f_b - lo.f_b);
+      return true;
+    }
+    return false;
+  };
+  fill_from_cycle(cycle, gap_fit_, b, CycleFit{cycle_period_s_, 1.0 / s_.rate_hz}, gap_out_);
+}
+
 // Each sample is copied once, into the buffer that keeps it (candidate_, recent_, pending_
 // or seg_), with its index.
 void StrideEstimator::process(const ImuSample& sample, bool still) {
-  const std::uint64_t index = next_index_++;
+  // A reconstructed sample has no index of its own (the next measured one's).
+  const std::uint64_t index = (sample.flags & kReconstructed) == 0 ? next_index_++ : next_index_;
   // Most samples are in a motion: their path saves no registers (process_outside_motion does).
   if (state_ == State::kMotion) {
     on_sample_in_motion(sample, index, still);
@@ -586,6 +648,7 @@ void StrideEstimator::drop_interval() {
   out_strides_.push_back(r);
   stance_.keep_heading_of(seg_.back().q);
   seg_.clear();
+  prev_seg_.clear();  // not a cycle to fill from
   candidate_.clear();
   state_ = State::kWaitStill;
 }
@@ -664,6 +727,10 @@ void StrideEstimator::end_interval(std::size_t onset) {
     stance_.resume(rotate_to_body(last.q, track_r), last.s);
   }
   stance_cond_ = {};  // they were counted in this interval
+  // The interval is the cycle the next one's gaps are filled from.
+  if (!out_strides_.empty())
+    cycle_period_s_ = out_strides_.back().duration_s;
+  prev_seg_.swap(seg_);
   seg_.clear();
   state_ = State::kStance;
 }
@@ -743,6 +810,8 @@ void StrideEstimator::report_strides(std::size_t onset, std::size_t m, const Qua
 void StrideEstimator::report_trajectory(std::size_t onset, std::size_t m) {
   // k = 0 was reported as a foot-flat sample already.
   for (std::size_t k = 1; k <= m; ++k) {
+    if ((seg_[k].s.flags & kReconstructed) != 0)
+      continue;
     TrajectoryPoint tp;
     tp.sample_index = seg_[k].index;
     tp.t_s = seg_[k].s.t_s;
@@ -785,7 +854,7 @@ void StrideEstimator::emit_stance_point(const Buffered& b) {
   live_.t_s = b.s.t_s;
   live_.moving = false;
   live_.known = true;
-  if (!s_.emit_trajectory)
+  if (!s_.emit_trajectory || (b.s.flags & kReconstructed) != 0)
     return;
   const Quaternion q = StanceTracker::attitude_of(att_in_);
   attitude_.q = q;

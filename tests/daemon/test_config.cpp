@@ -98,6 +98,7 @@ void expect_default_estimator(const est::EstimatorSettings& a, double tol = 0.0)
   EXPECT_EQ(a.min_swing_s, d.min_swing_s);
   EXPECT_EQ(a.max_swing_s, d.max_swing_s);
   EXPECT_EQ(a.max_sample_gap_s, d.max_sample_gap_s);
+  EXPECT_EQ(a.gap_fill, d.gap_fill);
   EXPECT_EQ(a.min_stride_m, d.min_stride_m);
   EXPECT_EQ(a.shuffle_max_lift_m, d.shuffle_max_lift_m);
   EXPECT_EQ(a.midpoint_rate, d.midpoint_rate);
@@ -179,7 +180,7 @@ TEST(ConfigExample, ParsesWithTheDocumentedDefaults) {
   expect_default_daemon(c);
   expect_default_estimator(c.estimator);
   expect_feet(c);
-  EXPECT_EQ(c.sensors[0].line, 148U);  // its [[sensor]] header
+  EXPECT_EQ(c.sensors[0].line, 152U);  // its [[sensor]] header
 }
 
 // Every "#key = value" line of the example, uncommented, gives the same configuration: the
@@ -196,7 +197,7 @@ TEST_F(ConfigTest, ExampleDefaultsUncommentedAreTheDefaults) {
     }
     uncommented += line + "\n";
   }
-  EXPECT_EQ(n, 13 + 31 + 3 + 8 + 9);  // [daemon], [estimator], its two tables, left_foot
+  EXPECT_EQ(n, 13 + 32 + 3 + 8 + 9);  // [daemon], [estimator], its two tables, left_foot
   const Config c = parse(uncommented);
   expect_default_daemon(c);
   expect_default_estimator(c.estimator, 1e-5);  // deg/s written with 6 digits
@@ -295,6 +296,7 @@ min_motion_s = 0.2
 min_swing_s = 0.3
 max_swing_s = 3.0
 max_sample_gap_s = 0.1
+gap_fill = "line"
 midpoint_rate = false
 [estimator.gyro_detector]
 axis = "z"
@@ -327,6 +329,7 @@ gamma = 2.0
   EXPECT_EQ(e.gravity_mps2, 9.8);
   EXPECT_EQ(e.shoe_detector.gravity_mps2, 9.8);  // follows [estimator] gravity_mps2
   EXPECT_EQ(e.min_still_s, 0.1);
+  EXPECT_EQ(e.gap_fill, est::GapFill::kLine);
   EXPECT_EQ(e.settle_s, 0.02);
   EXPECT_EQ(e.early_still_s, 0.12);
   EXPECT_EQ(e.preroll_s, 0.0);
@@ -343,7 +346,7 @@ gamma = 2.0
   EXPECT_NEAR(e.shoe_detector.sigma_gyro_radps, 18.0 * kPi / 180.0, 1e-15);
   EXPECT_EQ(e.shoe_detector.gamma, 2.0);
   EXPECT_EQ(c.estimator_for(c.sensors[0]).rate_hz, 200.0);
-  EXPECT_EQ(c.sensors[0].line, 40U);
+  EXPECT_EQ(c.sensors[0].line, 41U);
 }
 
 TEST_F(ConfigTest, SimKeysAndShoeGravityOfItsOwn) {
@@ -573,6 +576,8 @@ TEST_F(ConfigTest, ValuesOutOfRange) {
                {"daemon.socket: ", "longer than a Unix socket path"});
   expect_error("[estimator]\ndetector = \"zupt\"\n" + s, 2,
                {"estimator.detector: expected \"shoe\" | \"gyro\", got \"zupt\""});
+  expect_error("[estimator]\ngap_fill = \"spline\"\n" + s, 2,
+               {"estimator.gap_fill: expected \"cycle\" | \"line\", got \"spline\""});
   expect_error("[estimator]\ncycles_per_update = 3\n" + s, 2,
                {"estimator.cycles_per_update: must be in [1, 2]"});
   expect_error("[estimator.gyro_detector]\naxis = 1\n" + s, 2,

@@ -10,6 +10,7 @@ gaitd_add_test(test_estimator
     test_stance_tracker.cpp
     test_interval_integrator.cpp
     test_early_estimate.cpp
+    test_gap_fill.cpp
     test_simulation.cpp
   LIBS gaitd::estimator
   LABELS estimator)

@@ -641,41 +641,92 @@ TEST(BadData, TimeGoingBackwardsOrJumping) {
 }
 
 // Packet loss up to max_sample_gap_s (0.15 s) is bridged: the stride stays valid, with the
-// note "gap" and the samples it lost; the other strides are untouched. What the linear
-// bridge costs in the middle of the simulated swing (docs/estimator.md, "Packet loss"):
-// under 1 cm up to 50 ms lost, 4.2 cm at 100 ms, 11.8 cm at 140 ms.
+// note "gap" and the samples it lost; the other strides are untouched. What a gap in the
+// middle of the simulated swing costs (docs/estimator.md, "Packet loss"): filled from the
+// previous cycle (the default) under 0.1 mm; with the straight line 0.3 cm at 50 ms lost,
+// 3.9 cm at 100 ms, 11.1 cm at 140 ms.
 TEST(BadData, LostSamplesAreBridged) {
   const double t_bad = mid_swing_time();
   const Fed clean = feed_mutated([](std::size_t, ImuSample&) { return true; });
-  for (const double lost_s : {0.01, 0.05, 0.1, 0.14}) {
-    // The samples after t_bad and before t_bad + lost_s (half a period from either, so that
-    // rounding does not decide).
-    const Fed f = feed_mutated([&](std::size_t, ImuSample& s) {
-      return !(s.t_s > t_bad + 0.0025 && s.t_s < t_bad + lost_s - 0.0025);
-    });
-    const std::string what = std::to_string(lost_s) + " s gap";
-    const auto n_lost = static_cast<std::uint32_t>(std::round(lost_s * 200.0)) - 1;
-    EXPECT_EQ(f.counters.time_jumps, 0u) << what;
-    EXPECT_EQ(f.counters.gaps_bridged, 1u) << what;
-    EXPECT_EQ(f.counters.samples_lost, n_lost) << what;
-    ASSERT_EQ(f.strides.size(), clean.strides.size()) << what;
-    std::size_t noted = 0;
-    for (std::size_t i = 0; i < f.strides.size(); ++i) {
-      const StrideResult& s = f.strides[i];
-      EXPECT_TRUE(s.valid()) << what << ": " << stride_reason_string(s.reasons);
-      if (s.notes != kNoteNone) {
-        ++noted;
-        EXPECT_EQ(stride_note_string(s.notes), "gap") << what;
-        EXPECT_EQ(s.samples_lost, n_lost) << what;
-        EXPECT_LE(s.t_start_s, t_bad) << what;
-        EXPECT_GE(s.t_end_s, t_bad) << what;
-        EXPECT_NEAR(s.length_m, clean.strides[i].length_m, lost_s <= 0.05 ? 0.01 : 0.13) << what;
-      } else {
-        EXPECT_EQ(s.samples_lost, 0u) << what;
-        EXPECT_NEAR(s.length_m, clean.strides[i].length_m, 1e-6) << what;
+  for (const GapFill fill : {GapFill::kCycle, GapFill::kLine})
+    for (const double lost_s : {0.01, 0.05, 0.1, 0.14}) {
+      // The samples after t_bad and before t_bad + lost_s (half a period from either, so that
+      // rounding does not decide).
+      EstimatorSettings es;
+      es.gap_fill = fill;
+      const Fed f = feed_mutated(
+          [&](std::size_t, ImuSample& s) {
+            return !(s.t_s > t_bad + 0.0025 && s.t_s < t_bad + lost_s - 0.0025);
+          },
+          es);
+      const double tolerance = fill == GapFill::kCycle ? 0.001 : lost_s <= 0.05 ? 0.01 : 0.13;
+      const std::string what =
+          std::to_string(lost_s) + " s gap" + (fill == GapFill::kCycle ? ", cycle" : ", line");
+      const auto n_lost = static_cast<std::uint32_t>(std::round(lost_s * 200.0)) - 1;
+      EXPECT_EQ(f.counters.time_jumps, 0u) << what;
+      EXPECT_EQ(f.counters.gaps_bridged, 1u) << what;
+      EXPECT_EQ(f.counters.samples_lost, n_lost) << what;
+      ASSERT_EQ(f.strides.size(), clean.strides.size()) << what;
+      std::size_t noted = 0;
+      for (std::size_t i = 0; i < f.strides.size(); ++i) {
+        const StrideResult& s = f.strides[i];
+        EXPECT_TRUE(s.valid()) << what << ": " << stride_reason_string(s.reasons);
+        if (s.notes != kNoteNone) {
+          ++noted;
+          EXPECT_EQ(stride_note_string(s.notes), "gap") << what;
+          EXPECT_EQ(s.samples_lost, n_lost) << what;
+          EXPECT_LE(s.t_start_s, t_bad) << what;
+          EXPECT_GE(s.t_end_s, t_bad) << what;
+          EXPECT_NEAR(s.length_m, clean.strides[i].length_m, tolerance) << what;
+        } else {
+          EXPECT_EQ(s.samples_lost, 0u) << what;
+          EXPECT_NEAR(s.length_m, clean.strides[i].length_m, 1e-6) << what;
+        }
       }
+      EXPECT_EQ(noted, 1u) << what;
     }
-    EXPECT_EQ(noted, 1u) << what;
+}
+
+// The samples reconstructed in a gap go through the integration but not into the trajectory:
+// it has a point for every sample fed, in order, indexed as they were fed; and the gap in a
+// foot-flat (filled with the straight line) is bridged like the one in the swing.
+TEST(BadData, ReconstructedSamplesAreNotInTheTrajectory) {
+  const double t_swing = mid_swing_time(), t_stance = t_swing + 0.45;
+  const sim::Trajectory traj{sim::TrajectorySettings{}};
+  const sim::SensorModel model{};
+  const sim::Recording rec = sim::simulate(traj, model, 25.0, 1);
+  Calibrator cal(model.table({25.0}));
+  EstimatorSettings es;
+  es.emit_trajectory = true;
+  StrideEstimator est(es);
+  std::vector<double> fed;
+  std::vector<TrajectoryPoint> points;
+  std::vector<StrideResult> strides;
+  auto take = [&](const StrideEstimator::Output& o) {
+    points.insert(points.end(), o.trajectory.begin(), o.trajectory.end());
+    strides.insert(strides.end(), o.strides.begin(), o.strides.end());
+  };
+  for (const RawSample& raw : rec.raw) {
+    const ImuSample s = cal.apply(raw);
+    const bool lost = (s.t_s > t_swing + 0.0025 && s.t_s < t_swing + 0.0575) ||
+                      (s.t_s > t_stance + 0.0025 && s.t_s < t_stance + 0.0375);
+    if (lost)
+      continue;
+    fed.push_back(s.t_s);
+    take(est.feed(s));
+  }
+  take(est.finish());
+  EXPECT_EQ(est.counters().gaps_bridged, 2u);
+  EXPECT_EQ(est.counters().samples_lost, 11u + 7u);
+  ASSERT_FALSE(points.empty());
+  const std::size_t first = points.front().sample_index;
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    ASSERT_EQ(points[i].sample_index, first + i) << "at point " << i;
+    ASSERT_EQ(points[i].t_s, fed[first + i]) << "at point " << i;
+  }
+  for (const StrideResult& st : strides) {
+    EXPECT_TRUE(st.valid()) << "stride " << st.index;
+    EXPECT_NEAR(st.length_m, 1.10, 0.005) << "stride " << st.index;
   }
 }
 

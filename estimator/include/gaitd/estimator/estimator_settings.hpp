@@ -29,6 +29,12 @@ enum class StanceAlignment {
              // right also when the foot rolls or turns on the ground, as real feet do
 };
 
+// What stands in for the samples lost in a bridged gap (max_sample_gap_s).
+enum class GapFill {
+  kLine,   // the straight line between the samples around the gap
+  kCycle,  // inside a motion the foot's previous cycle, fitted to the gap (gap_fill.hpp)
+};
+
 enum class EndReference {
   kStartAttitude,  // q_ref = q_0: the paper's assumption (periodic, planar gait)
   kMeasuredTilt,   // q_ref = tilt from the new foot-flat's accelerometer, heading of q_M
@@ -85,12 +91,14 @@ struct EstimatorSettings {
   double shuffle_max_lift_m = 0.015;
   double max_swing_s = 2.50;  // longer motion: dropped as invalid, re-align (bounds memory)
   // Packet loss: a time step longer than 1.5 nominal periods is a gap of round(dt × rate) - 1
-  // lost samples. Up to max_sample_gap_s it is bridged: integrated across with the rate and
-  // the specific force interpolated linearly over it (what the trapezoidal steps of eqs. 3
-  // and 6 do), the stride kept with the note kNoteGap and its samples_lost. A longer step is
-  // a time jump, and the stride invalid. A sensor counter gap (kCounterGap) is bridged the
-  // same way when the time step is within the bound.
+  // lost samples. Up to max_sample_gap_s it is bridged: the lost samples are reconstructed
+  // (kReconstructed; from the foot's previous cycle inside a motion, gap_fill.hpp, else the
+  // straight line between the samples around the gap) and go through the detector and the
+  // integration like the others, the stride kept with the note kNoteGap and its
+  // samples_lost. A longer step is a time jump, and the stride invalid. A sensor counter gap
+  // (kCounterGap) is bridged the same way when the time step is within the bound.
   double max_sample_gap_s = 0.15;
+  GapFill gap_fill = GapFill::kCycle;
   bool midpoint_rate = true;     // propagate with the mean rate of the two samples
                                  // bounding each step (second order); false = the
                                  // paper's ω_k held over [t_k, t_k+1] (eq. 3 as written)

@@ -36,6 +36,7 @@
 #include "gaitd/estimator/conditions.hpp"
 #include "gaitd/estimator/estimator_settings.hpp"
 #include "gaitd/estimator/gait_events.hpp"
+#include "gaitd/estimator/gap_fill.hpp"
 #include "gaitd/estimator/interval_integrator.hpp"
 #include "gaitd/estimator/phase_detector.hpp"
 #include "gaitd/estimator/quaternion.hpp"
@@ -71,6 +72,8 @@ class StrideEstimator {
           ImuSample& s = d.slot();
           fill(s);
           check_sample(s);
+          if (gap_n_ != 0) [[unlikely]]
+            return feed_after_gap(d, s);
           return d.push_slot();
         },
         detector_);
@@ -156,6 +159,28 @@ class StrideEstimator {
   // bound keeps what is integrated across a corrupt time stamp finite.
   double step_s(double t1, double t0) const { return std::clamp(t1 - t0, 0.0, s_.max_swing_s); }
   void process(const ImuSample& sample, bool still);
+  // A gap of gap_n_ lost samples before s (in the detector's slot): the samples reconstructed
+  // (make_gap_samples) go in first, then s.
+  template <class Detector>
+  [[gnu::noinline]] LabelView feed_after_gap(Detector& d, ImuSample& s) {
+    const ImuSample after = s;
+    make_gap_samples(after);
+    for (const GapPoint& p : gap_out_) {
+      ImuSample& g = d.slot();
+      g.t_s = p.t_s;
+      g.omega_b = p.omega_b;
+      g.f_b = p.f_b;
+      g.temp_c = after.temp_c;
+      g.flags = kGap | kReconstructed;
+      g.lost = 0;
+      const LabelView v = d.push_slot();
+      if (v.sample != nullptr)
+        process(*v.sample, v.still);
+    }
+    d.slot() = after;
+    return d.push_slot();
+  }
+  void make_gap_samples(const ImuSample& after);
   [[gnu::noinline]] void process_outside_motion(const ImuSample& sample, std::uint64_t index,
                                                 bool still);
   void check_sample(ImuSample& s);
@@ -200,6 +225,11 @@ class StrideEstimator {
   bool back_pending_ = false;      // that sample was the previous one
   Eigen::Vector3d last_good_omega_{0, 0, 0};
   Eigen::Vector3d last_good_f_{0, 0, 0};
+  // A gap being bridged: the samples lost (0: none), the sample before it; the fill's work
+  // arrays. The cycle a gap in a motion is filled from is prev_seg_ (below).
+  std::uint32_t gap_n_ = 0;
+  GapPoint gap_before_;
+  std::vector<GapPoint> gap_fit_, gap_out_;
   std::uint64_t next_index_ = 0;
 
   // Foot-flat: running mean of the accelerometer for the alignment.
@@ -264,6 +294,8 @@ class StrideEstimator {
 
   // Integration interval: k = 0 .. current, bounded by max_seg_n_.
   std::vector<Buffered> seg_;
+  std::vector<Buffered> prev_seg_;  // the interval before seg_ (empty: none to fill from)
+  double cycle_period_s_ = 0.0;     // its last stride's duration, s
   // Its x_k (kept beside seg_, same indices, so that the foot-flat's buffers do not carry
   // them; they may trail seg_ until fill_xr), its correction and its integration (eqs. 5–9).
   IntervalIntegrator interval_;

@@ -43,6 +43,8 @@ enum SampleFlag : std::uint32_t {
   kImplausible = 1u << 8,     // a finite channel beyond any sensor's range (below)
   kGap = 1u << 9,             // samples were lost before this one, and the gap is bridged
                               // (ImuSample::lost; set by the estimator's sample check)
+  kReconstructed = 1u << 10,  // not measured: a lost sample the estimator reconstructed
+                              // (gap_fill.hpp), with kGap; not in the trajectory output
 };
 
 // Beyond these no foot-mounted IMU measures (the widest gyroscopes reach about 350 rad/s,
