@@ -368,6 +368,39 @@ void StrideEstimator::on_moving_in_stance(const ImuSample& s, std::uint64_t inde
 
 // Heel-off: align on the foot-flat's mean accelerometer and start the interval at k = 0, the
 // oldest of the recent foot-flat samples.
+// The motion up to the foot-flat that begins at `onset` was labelled with the adaptive
+// threshold of its time. Where the threshold rose through it by half or more (it learns a
+// walk's foot-flat level in its first strides; a rest before holds it at γ), the detector
+// may have missed a foot-flat inside it: the motion's samples are labelled again with the
+// threshold there is now, and each run of at least min_still_n_ still samples, with at least
+// min_swing_s of motion before and after it, is a foot-flat of the interval. As with
+// cycles_per_update = 2, end_interval makes a stride of each cycle (one SLERP correction and
+// one velocity drift over the whole interval); no early estimate is made of it.
+void StrideEstimator::find_missed_foot_flats(std::size_t onset) {
+  const ShoeDetector* d = std::get_if<ShoeDetector>(&detector_);
+  if (d == nullptr || !d->adaptive() || !(d->threshold() >= 1.5 * motion_gamma_))
+    return;
+  const double gamma = d->threshold();
+  // Each cycle a stride of at least min_swing_s (a shorter one would be invalid).
+  const std::size_t swing_n =
+      std::max(min_motion_n_, static_cast<std::size_t>(std::ceil(s_.min_swing_s * s_.rate_hz)));
+  d->statistics([this](std::size_t k) -> const ImuSample& { return seg_[k].s; }, onset, relabel_);
+  std::size_t moving = 0, still = 0;  // the current run of each
+  for (std::size_t k = heel_off_k_; k < onset; ++k) {
+    if (relabel_[k] < gamma) {  // NaN (no whole window) compares false: moving
+      ++still;
+      continue;
+    }
+    if (still >= min_still_n_ && moving >= swing_n && onset - k >= swing_n) {
+      inner_ff_.push_back(k - still);
+      inner_heel_off_.push_back(k);
+      moving = 0;
+    }
+    moving += still + 1;  // a short still run is part of the motion
+    still = 0;
+  }
+}
+
 void StrideEstimator::start_motion() {
   if (bias_.at_heel_off(f_sum_, f_count_, counters_))
     std::visit([&](auto& d) { d.set_gyro_bias(bias_.gyro()); }, detector_);
@@ -401,6 +434,8 @@ void StrideEstimator::start_motion() {
   interval_.clear_xr();  // x_k from k = 0
   early_done_ = false;
   early_out_ = false;
+  if (const ShoeDetector* d = std::get_if<ShoeDetector>(&detector_))
+    motion_gamma_ = d->threshold();
   for (std::size_t i = first + 1; i < recent_.size(); ++i)
     append_propagated(recent_[i].b.s, recent_[i].b.index);
   heel_off_k_ = recent_.size() - first;  // the first sample the detector called moving
@@ -505,7 +540,10 @@ void StrideEstimator::on_sample_in_motion_general(const ImuSample& s, std::uint6
     return;
   }
   ++still_run_;
-  if (still_run_ == early_n_ && !early_done_)  // early_n_ != 0 only with D = 1: last_ff
+  if (still_run_ == min_still_n_ && s_.cycles_per_update == 1)
+    find_missed_foot_flats(seg_.size() - still_run_);
+  // early_n_ != 0 only with D = 1: last_ff. Not for an interval of several cycles.
+  if (still_run_ == early_n_ && !early_done_ && inner_ff_.empty())
     make_early(seg_.size() - still_run_);
   if (still_run_ < (last_ff ? end_n_ : min_still_n_))
     return;
@@ -751,12 +789,20 @@ void StrideEstimator::report_strides(std::size_t onset, std::size_t m, const Qua
     heel_off = inner_heel_off_[i];
   }
   bounds.push_back({start, heel_off, onset, m});
-  // Shuffles (min_stride_m): one cycle per interval only, and not after an early estimate.
-  const bool may_shuffle = bounds.size() == 1 && !early_out_ && s_.min_stride_m > 0.0;
+  // Shuffles (min_stride_m): with D = 1 (several cycles come from find_missed_foot_flats
+  // only), and not after an early estimate.
+  const bool may_shuffle = s_.cycles_per_update == 1 && !early_out_ && s_.min_stride_m > 0.0;
   double pre_ic = kNaN;  // the IC before the stride: the previous stride's, after the first
   for (std::size_t i = 0; i < bounds.size(); ++i) {
     const Bounds& bd = bounds[i];
     auto yaw_at_start = [&] { return yaw_of(interval_.qu(bd.start)); };
+    // Where the stride begins: the interval's foot-flat (or the shuffles folded into it) for
+    // the first, an inner foot-flat for the others.
+    auto start_of = [&] {
+      return i == 0 || fold_.on ? first_stride_start(yaw_at_start)
+                                : StrideStart{seg_[bd.start].s.t_s, yaw_at_start(),
+                                              Eigen::Vector3d::Zero(), seg_cond_, pre_ic};
+    };
     const Eigen::Vector3d p_start = interval_.p(bd.start), p_end = interval_.p(bd.end_state);
     if (may_shuffle) {
       const Eigen::Vector3d d = p_end - p_start;
@@ -767,16 +813,17 @@ void StrideEstimator::report_strides(std::size_t onset, std::size_t m, const Qua
         // Folded into the stride that follows: its time, turn and displacement are that
         // stride's (a shuffle is part of the stance, like a turn on the stance foot).
         ++counters_.shuffles;
-        const StrideStart st = first_stride_start(yaw_at_start);
-        fold_ = {true, st.t_s, st.yaw_rad, st.d_r + d, st.cond};
+        const StrideStart st = start_of();
+        // Into a stride of this interval, which has the interval's conditions already, or
+        // into the next interval's first.
+        const Conditions carried =
+            i + 1 < bounds.size() ? (fold_.on ? fold_.cond : Conditions{}) : st.cond;
+        fold_ = {true, st.t_s, st.yaw_rad, st.d_r + d, carried};
         continue;
       }
     }
-    const StrideStart st = i == 0 ? first_stride_start(yaw_at_start)
-                                  : StrideStart{seg_[bd.start].s.t_s, yaw_at_start(),
-                                                Eigen::Vector3d::Zero(), seg_cond_, pre_ic};
-    if (i == 0)
-      fold_.on = false;  // folded into this stride
+    const StrideStart st = start_of();
+    fold_.on = false;  // folded into this stride
     const Quaternion qu_end = bd.end_state == m ? qu_m : interval_.qu(bd.end_state);
     StrideResult r;
     r.index = stride_index_++;

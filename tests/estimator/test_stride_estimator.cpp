@@ -445,6 +445,61 @@ TEST(StrideEstimator, ShortFootFlatsReportEverySampleOnce) {
     EXPECT_NEAR(st.length_m, 1.10, 0.005) << "stride " << st.index;
 }
 
+// A subject who stands before walking, with walking foot-flats that are never quiet (the unit
+// vibrates on the shoe, ±1.5 m/s² from sample to sample: T_k of about 2.3 through every
+// foot-flat, against γ = 1). The fixed threshold finds no walking foot-flat at all. The
+// adaptive one learns the walk's foot-flat level in its first strides, but the rest before
+// holds it at γ until the first walking foot-flat has gone by; the look-back
+// (find_missed_foot_flats) finds that one inside the motion, so the first two steps are two
+// strides of the right length, not one of twice it.
+TEST(StrideEstimator, TheFirstFootFlatAfterStandingIsFoundByTheLookBack) {
+  sim::TrajectorySettings ts;
+  ts.duration_s = 16.0;
+  const sim::Trajectory traj(ts);
+  const std::vector<sim::TruthSample> truth = traj.samples();
+  std::vector<ImuSample> in;
+  const int rest_n = 600;  // 3 s standing still
+  for (int k = 0; k < rest_n; ++k) {
+    ImuSample s;
+    s.t_s = k / ts.rate_hz;
+    s.omega_b = truth[0].omega_b;
+    s.f_b = truth[0].f_b;
+    in.push_back(s);
+  }
+  for (std::size_t k = 0; k < truth.size(); ++k) {
+    ImuSample s;
+    s.t_s = (rest_n + static_cast<double>(k)) / ts.rate_hz;
+    s.omega_b = truth[k].omega_b;
+    s.f_b = truth[k].f_b;
+    if (truth[k].phase == sim::Phase::kFootFlat)
+      s.f_b.x() += k % 2 == 0 ? 1.5 : -1.5;
+    in.push_back(s);
+  }
+  auto strides_of = [&](const EstimatorSettings& es) {
+    StrideEstimator est(es);
+    std::vector<StrideResult> out;
+    for (const ImuSample& s : in) {
+      const auto o = est.feed(s);
+      out.insert(out.end(), o.strides.begin(), o.strides.end());
+    }
+    const auto o = est.finish();
+    out.insert(out.end(), o.strides.begin(), o.strides.end());
+    return out;
+  };
+  EstimatorSettings fixed;
+  fixed.shoe_detector.adaptive = false;
+  for (const StrideResult& st : strides_of(fixed))
+    EXPECT_FALSE(st.valid()) << "fixed threshold, stride " << st.index;
+  const std::vector<StrideResult> strides = strides_of({});
+  const std::size_t true_strides = traj.foot_flat_onsets().size();
+  ASSERT_GE(true_strides, 10u);
+  EXPECT_EQ(strides.size(), true_strides);
+  for (const StrideResult& st : strides) {
+    EXPECT_TRUE(st.valid()) << "stride " << st.index << ": " << stride_reason_string(st.reasons);
+    EXPECT_NEAR(st.length_m, 1.10, 0.03) << "stride " << st.index;
+  }
+}
+
 TEST(StrideEstimator, DoubleCycleUpdateReportsEveryStride) {
   EstimatorSettings es;
   es.cycles_per_update = 2;

@@ -37,8 +37,10 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -129,6 +131,37 @@ class ShoeDetector {
   void set_gyro_bias(const Eigen::Vector3d& b);
   // The threshold the next label is tested against (γ, or the adaptive γ_k).
   double threshold() const { return gamma_k_; }
+  bool adaptive() const { return s_.adaptive; }
+  // T_k of n samples it labelled before, at(0) … at(n − 1), each over the window centred on
+  // it, with the settings and the gyro bias it has now (for a look-back): t[k] for k = half ..
+  // n − half − 1, NaN for the others. Running sums, as statistic_whole_window().
+  template <class At>
+  void statistics(At&& at, std::size_t n, std::vector<double>& t) const {
+    t.assign(n, std::numeric_limits<double>::quiet_NaN());
+    const std::size_t w = window();
+    if (n < w)
+      return;
+    Eigen::Vector3d sf = Eigen::Vector3d::Zero();
+    double sf2 = 0.0, sgt = 0.0;
+    const double g = s_.gravity_mps2, nw = static_cast<double>(w);
+    for (std::size_t j = 0; j < n; ++j) {
+      const ImuSample& in = at(j);
+      sf += in.f_b;
+      sf2 += in.f_b.squaredNorm();
+      sgt += gyro_term(in);
+      if (j >= w) {
+        const ImuSample& out = at(j - w);
+        sf -= out.f_b;
+        sf2 -= out.f_b.squaredNorm();
+        sgt -= gyro_term(out);
+      }
+      if (j + 1 >= w) {
+        const double fn = (sf * inv_w_).norm();
+        const double spread = std::max(0.0, sf2 - nw * fn * fn) + nw * (fn - g) * (fn - g);
+        t[j - half_] = (spread * inv_sa2_ + sgt) * inv_w_;
+      }
+    }
+  }
 
  private:
   // adaptive: T_k of a labelled sample into the levels; γ_k updated once a block.

@@ -190,6 +190,7 @@ class StrideEstimator {
   [[gnu::noinline]] void on_sample_in_motion_general(const ImuSample& s, std::uint64_t index,
                                                      bool still);
   void start_motion();
+  void find_missed_foot_flats(std::size_t onset);
   void append_propagated(const ImuSample& s, std::uint64_t index);
   [[gnu::noinline]] void append_propagated_general(const ImuSample& s, std::uint64_t index);
   Eigen::Vector3d step_rotation(const ImuSample& prev, const ImuSample& s) const;
@@ -307,8 +308,10 @@ class StrideEstimator {
   std::vector<std::size_t> inner_ff_;        // D = 2: onsets of intermediate foot-flats
   std::vector<std::size_t> inner_heel_off_;  // D = 2: the heel-offs that follow them
 
-  bool early_done_ = false;  // the early estimate of this interval was made (early_still_s)
-  bool early_out_ = false;   // and announced (so its stride is reported, shuffle or not)
+  double motion_gamma_ = 0.0;    // the detector's threshold at the heel-off (SHOE)
+  std::vector<double> relabel_;  // find_missed_foot_flats: T_k of the interval's samples
+  bool early_done_ = false;      // the early estimate of this interval was made (early_still_s)
+  bool early_out_ = false;       // and announced (so its stride is reported, shuffle or not)
   // Gait events: the finder's work arrays, and the last stride's IC and foot-flat onset (its
   // t_end_s), for the next stride's t_pre_ic_s.
   GaitEventFinder events_;
