@@ -52,12 +52,20 @@ class GaitEventFinder {
                       double not_before, double not_after) {
     if (n < 5)
       return {};
-    Eigen::Matrix<double, 6, 1> c = Eigen::Matrix<double, 6, 1>::Zero();
+    // Six sums of their own (a 6-vector built per sample went through the stack, and its
+    // loads waited for the stores).
+    double cxx = 0.0, cyx = 0.0, czx = 0.0, cyy = 0.0, czy = 0.0, czz = 0.0;
     for (std::size_t k = 0; k < n; ++k) {
       const Eigen::Vector3d w = w_at(k);
-      c += Eigen::Matrix<double, 6, 1>(w.x() * w.x(), w.y() * w.x(), w.z() * w.x(), w.y() * w.y(),
-                                       w.z() * w.y(), w.z() * w.z());
+      cxx += w.x() * w.x();
+      cyx += w.y() * w.x();
+      czx += w.z() * w.x();
+      cyy += w.y() * w.y();
+      czy += w.z() * w.y();
+      czz += w.z() * w.z();
     }
+    Eigen::Matrix<double, 6, 1> c;
+    c << cxx, cyx, czx, cyy, czy, czz;
     Eigen::Vector3d u;
     if (!principal_axis(c, u))
       return {};
