@@ -169,15 +169,7 @@ LabelledSample ShoeDetector::label(std::size_t centre) const {
 //   Σ |f_j - g ĝ|² = (Σ |f_j|² - n |f̄|²) + n (|f̄| - g)²,
 // the spread about the mean plus the mean's distance from g (no cancellation in the second).
 double ShoeDetector::statistic_whole_window() const {
-  const double n = static_cast<double>(n_);
-  const double inv_n = n_ == window() ? inv_w_ : 1.0 / n;
-  const Eigen::Vector3d f_mean = sum_f_ * inv_n;
-  const double fn = f_mean.norm();
-  // |f̄| = 0: ĝ is the z axis, as in label(): Σ|f_j - g ẑ|² = Σ|f_j|² - 2 g Σf_z + n g².
-  const double g = s_.gravity_mps2;
-  const double spread = fn > 0.0 ? std::max(0.0, sum_f2_ - n * fn * fn) + n * (fn - g) * (fn - g)
-                                 : sum_f2_ - 2.0 * g * sum_f_.z() + n * g * g;
-  return (spread * inv_sa2_ + sum_gt_) * inv_n;
+  return statistic_of_sums();
 }
 
 // The label of the same sample, T_k < γ, without the square root |f̄| that T_k needs (it
@@ -236,7 +228,7 @@ LabelView ShoeDetector::push_slot() {
   const ImuSample* centre = &buf_[first_ + n_ - 1 - half_];
   if (!s_.adaptive)
     return {centre, still_whole_window(), std::numeric_limits<double>::quiet_NaN()};
-  const double t = statistic_whole_window();
+  const double t = statistic_of_sums();
   const bool still = t < gamma_k_;  // NaN compares false: motion
   learn(t);
   return {centre, still, t};

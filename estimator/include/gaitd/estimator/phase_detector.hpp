@@ -175,6 +175,18 @@ class ShoeDetector {
   void move_window_to_front();
   LabelledSample label(std::size_t centre) const;
   double statistic_whole_window() const;
+  // The same, inline for push_slot (on every sample's path with the adaptive threshold).
+  [[gnu::always_inline]] double statistic_of_sums() const {
+    const double n = static_cast<double>(n_);
+    const double inv_n = n_ == window() ? inv_w_ : 1.0 / n;
+    const Eigen::Vector3d f_mean = sum_f_ * inv_n;
+    const double fn = f_mean.norm();
+    // |f̄| = 0: ĝ is the z axis, as in label(): Σ|f_j - g ẑ|² = Σ|f_j|² - 2 g Σf_z + n g².
+    const double g = s_.gravity_mps2;
+    const double spread = fn > 0.0 ? std::max(0.0, sum_f2_ - n * fn * fn) + n * (fn - g) * (fn - g)
+                                   : sum_f2_ - 2.0 * g * sum_f_.z() + n * g * g;
+    return (spread * inv_sa2_ + sum_gt_) * inv_n;
+  }
   bool still_whole_window() const;
   void recompute_sums();
   double gyro_term(const ImuSample& s) const {
