@@ -380,6 +380,11 @@ void StrideEstimator::find_missed_foot_flats(std::size_t onset) {
   const ShoeDetector* d = std::get_if<ShoeDetector>(&detector_);
   if (d == nullptr || !d->adaptive() || !(d->threshold() >= 1.5 * motion_gamma_))
     return;
+  // A motion with a foot-flat missed inside is two swings and a stance long: longer by half
+  // than the last stride's motion, when there is one.
+  const double motion_s = seg_[onset].s.t_s - seg_[heel_off_k_].s.t_s;
+  if (last_swing_s_ > 0.0 && !(motion_s > 1.5 * last_swing_s_))
+    return;
   const double gamma = d->threshold();
   // Each cycle a stride of at least min_swing_s (a shorter one would be invalid).
   const std::size_t swing_n =
@@ -844,6 +849,7 @@ void StrideEstimator::report_strides(std::size_t onset, std::size_t m, const Qua
     r.stance_time_s = r.t_fc_s - r.t_pre_ic_s;
     r.swing_time_s = r.t_ic_s - r.t_fc_s;
     pre_ic = r.t_ic_s;
+    last_swing_s_ = r.swing_s;
     last_ic_t_ = r.t_ic_s;
     last_end_t_ = r.t_end_s;
     ++counters_.strides;

@@ -308,6 +308,7 @@ class StrideEstimator {
   std::vector<std::size_t> inner_ff_;        // D = 2: onsets of intermediate foot-flats
   std::vector<std::size_t> inner_heel_off_;  // D = 2: the heel-offs that follow them
 
+  double last_swing_s_ = 0.0;    // the last stride's swing_s (0 before the first), s
   double motion_gamma_ = 0.0;    // the detector's threshold at the heel-off (SHOE)
   std::vector<double> relabel_;  // find_missed_foot_flats: T_k of the interval's samples
   bool early_done_ = false;      // the early estimate of this interval was made (early_still_s)
