@@ -2,7 +2,8 @@
 # shellcheck disable=SC2016  # the single-quoted $ are meant literally
 # Checks run-vcan-test.sh itself (ctest: vcan.harness): the test's exit status and output come
 # back from the guest, arguments keep their spaces and quotes, a missing UML, an impossible
-# native run or a hung guest fails loudly instead of skipping. One full guest boot.
+# native run or a hung guest fails loudly instead of skipping, and nothing of a killed guest
+# runs on on the host. Three guest boots.
 set -eu
 here=$(cd "$(dirname "$0")" && pwd -P)
 runner=$here/run-vcan-test.sh
@@ -58,7 +59,25 @@ cat "$out"
 check "a hung test is killed and fails" [ "$status" -ne 0 ]
 check "... with a message" grep -Eq 'did not finish within 2 s|timed out after 2 s' "$out"
 
-# 5. A relative path is refused.
+# 5. Nothing of a killed guest runs on: its processes are host processes under UML's ptrace,
+# and killing UML alone lets them go on natively, as root on the host. The guest's command
+# says it started, waits past the timeout and then writes a host path (which the guest
+# itself cannot: its root is read-only and its /tmp its own).
+status=0
+escaped=$work/escaped
+GAITD_VCAN_TIMEOUT=10 "$runner" /bin/sh -c 'echo guest-command-started; sleep 8; echo escaped > "$1"' \
+  sh "$escaped" >"$out" 2>&1 || status=$?
+cat "$out"
+sleep 4
+check "a guest killed by the timeout fails" [ "$status" -ne 0 ]
+if grep -q guest-command-started "$out"; then
+  check "no process of the killed guest ran on on the host" [ ! -e "$escaped" ]
+else
+  echo "note: the guest did not start its command within 10 s (a slow host): the check that" \
+    "nothing of it runs on was not made"
+fi
+
+# 6. A relative path is refused.
 status=0
 "$runner" true >"$out" 2>&1 || status=$?
 check "a relative test path is refused" [ "$status" -ne 0 ]
