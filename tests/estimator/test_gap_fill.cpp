@@ -126,6 +126,9 @@ TEST(GapFill, WithoutACycleItIsTheLine) {
   // No period known.
   EXPECT_FALSE(fill_from_cycle(cycle_of(c.past), c.fit, c.b, CycleFit{0.0, 1.0 / kRate}, c.out));
   same_as_line("no period");
+  // A period no cycle has (a first stride that began with a long rest).
+  EXPECT_FALSE(fill_from_cycle(cycle_of(c.past), c.fit, c.b, CycleFit{1e9, 1.0 / kRate}, c.out));
+  same_as_line("a period of 1e9 s");
   // The cycle does not reach back one period (the first stride).
   const std::vector<GapPoint> short_past(c.past.end() - 100, c.past.end());
   EXPECT_FALSE(

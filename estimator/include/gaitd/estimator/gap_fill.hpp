@@ -49,8 +49,8 @@ struct CycleFit {
 // cycle is known at time x. fit holds the samples fitted (before the gap, oldest first; the
 // last is a), b is the sample after the gap; out[j].t_s are set by the caller, and out is
 // written. Returns false, with out filled by the straight line, where the cycle cannot be
-// used (fewer than 4 samples to fit in all, no period, the cycle not known at a shift tried,
-// a value not finite).
+// used (fewer than 4 samples to fit in all, no period or one of over 30,000 sample periods,
+// fewer than 3 of the shifts in the cycle, a value not finite).
 template <class Cycle>
 bool fill_from_cycle(Cycle&& cycle, std::span<const GapPoint> fit, const GapPoint& b,
                      const CycleFit& c, std::span<GapPoint> out);
@@ -91,7 +91,10 @@ bool fill_from_cycle(Cycle&& cycle, std::span<const GapPoint> fit, const GapPoin
     return false;  // no sample before the gap: nothing to fill between
   const GapPoint& a = fit.back();
   fill_linear(a, b, out);
-  if (fit.size() + 1 < 4 || !(c.period_s > 0.0) || !(c.step_s > 0.0))
+  // A period of more than 30,000 samples (a first stride that began with a long rest) would
+  // be 10,000 shifts to try: not a cycle.
+  if (fit.size() + 1 < 4 || !(c.period_s > 0.0) || !(c.step_s > 0.0) ||
+      !(c.period_s < 30000.0 * c.step_s))
     return false;
   const double inv_w = detail::inverse_spread(fit, b, true);
   const double inv_f = detail::inverse_spread(fit, b, false);
