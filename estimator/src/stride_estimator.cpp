@@ -399,7 +399,7 @@ void StrideEstimator::find_missed_foot_flats(std::size_t onset) {
     if (still >= min_still_n_ && moving >= swing_n && onset - k >= swing_n) {
       inner_ff_.push_back(k - still);
       inner_heel_off_.push_back(k);
-      moving = 0;
+      moving = still = 0;  // the next cycle's motion begins here
     }
     moving += still + 1;  // a short still run is part of the motion
     still = 0;
