@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "gaitd/estimator/simulation.hpp"
+#include "offline_tool_test.hpp"
 #include "test_recordings.hpp"
 #include "tool_test.hpp"
 
@@ -30,17 +31,9 @@ using Result = gaitd::test::ToolResult;
 using gaitd::test::lines_of;
 using gaitd::test::slurp;
 
-class GaitdOffline : public gaitd::test::ToolTest {
+class GaitdOffline : public gaitd::test::OfflineToolTest {
  protected:
-  GaitdOffline() : ToolTest("gaitd_offline") {}
-
-  // Runs gaitd-offline with args (a shell word list), capturing stdout and stderr.
-  Result run(const std::string& args, const std::string& stdin_from = "") const {
-    std::string cmd = std::string("'") + GAITD_OFFLINE_EXE + "' " + args;
-    if (!stdin_from.empty())
-      cmd += " <'" + stdin_from + "'";
-    return run_shell(cmd);
-  }
+  GaitdOffline() : OfflineToolTest("gaitd_offline") {}
 };
 
 std::vector<nlohmann::json> strides_of(const std::string& jsonl) {
@@ -333,13 +326,7 @@ TEST_F(GaitdOffline, UsageErrors) {
       {"--input " + quoted(csv) + " --node 1", "--node needs --candump"},
       {"--candump - --node 1 --calibration " + quoted(cal), "--candump needs a file"},
   };
-  for (const auto& [args, message] : cases) {
-    const Result r = run(args);
-    EXPECT_EQ(r.exit_code, 2) << args;
-    EXPECT_THAT(r.err, HasSubstr(message)) << args;
-    EXPECT_THAT(r.err, StartsWith("gaitd-offline: error: ")) << args;
-    EXPECT_EQ(lines_of(r.err).size(), 1u) << args << "\n" << r.err;
-  }
+  expect_refused(cases);
 }
 
 TEST_F(GaitdOffline, HelpExplainsTheOptions) {

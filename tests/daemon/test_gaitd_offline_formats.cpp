@@ -14,25 +14,21 @@
 #include <vector>
 
 #include "gaitd/estimator/simulation.hpp"
+#include "offline_tool_test.hpp"
 #include "tool_test.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
-using ::testing::StartsWith;
 
 using Result = gaitd::test::ToolResult;
 using gaitd::test::lines_of;
 using gaitd::test::slurp;
 
-class OfflineFormats : public gaitd::test::ToolTest {
+class OfflineFormats : public gaitd::test::OfflineToolTest {
  protected:
-  OfflineFormats() : ToolTest("gaitd_offline_formats") {}
-
-  Result run(const std::string& args) const {
-    return run_shell(std::string("'") + GAITD_OFFLINE_EXE + "' " + args);
-  }
+  OfflineFormats() : OfflineToolTest("gaitd_offline_formats") {}
 
   // The strides of `args`, which must succeed.
   std::string strides(const std::string& args) const {
@@ -239,13 +235,7 @@ TEST_F(OfflineFormats, UsageErrors) {
       {"--input " + quoted(csv) + " --columns " + six + ",time=t:h",
        "--columns: time: unknown unit 'h'"},
   };
-  for (const auto& [args, message] : cases) {
-    const Result r = run(args);
-    EXPECT_EQ(r.exit_code, 2) << args;
-    EXPECT_THAT(r.err, HasSubstr(message)) << args;
-    EXPECT_THAT(r.err, StartsWith("gaitd-offline: error: ")) << args;
-    EXPECT_EQ(lines_of(r.err).size(), 1u) << args << "\n" << r.err;
-  }
+  expect_refused(cases);
 }
 
 TEST_F(OfflineFormats, HelpExplainsTheFormats) {
