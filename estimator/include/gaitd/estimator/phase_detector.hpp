@@ -143,7 +143,7 @@ class ShoeDetector {
       return;
     Eigen::Vector3d sf = Eigen::Vector3d::Zero();
     double sf2 = 0.0, sgt = 0.0;
-    const double g = s_.gravity_mps2, nw = static_cast<double>(w);
+    const double nw = static_cast<double>(w);
     for (std::size_t j = 0; j < n; ++j) {
       const ImuSample& in = at(j);
       sf += in.f_b;
@@ -155,11 +155,8 @@ class ShoeDetector {
         sf2 -= out.f_b.squaredNorm();
         sgt -= gyro_term(out);
       }
-      if (j + 1 >= w) {
-        const double fn = (sf * inv_w_).norm();
-        const double spread = std::max(0.0, sf2 - nw * fn * fn) + nw * (fn - g) * (fn - g);
-        t[j - half_] = (spread * inv_sa2_ + sgt) * inv_w_;
-      }
+      if (j + 1 >= w)
+        t[j - half_] = statistic_from(sf, sf2, sgt, nw, inv_w_);
     }
   }
 
@@ -178,14 +175,17 @@ class ShoeDetector {
   // The same, inline for push_slot (on every sample's path with the adaptive threshold).
   [[gnu::always_inline]] double statistic_of_sums() const {
     const double n = static_cast<double>(n_);
-    const double inv_n = n_ == window() ? inv_w_ : 1.0 / n;
-    const Eigen::Vector3d f_mean = sum_f_ * inv_n;
-    const double fn = f_mean.norm();
+    return statistic_from(sum_f_, sum_f2_, sum_gt_, n, n_ == window() ? inv_w_ : 1.0 / n);
+  }
+  // T_k from the sums over a window of n samples (Σ f_j, Σ |f_j|², Σ gyro_term_j), inv_n = 1/n.
+  [[gnu::always_inline]] double statistic_from(const Eigen::Vector3d& sf, double sf2, double sgt,
+                                               double n, double inv_n) const {
+    const double fn = (sf * inv_n).norm();
     // |f̄| = 0: ĝ is the z axis, as in label(): Σ|f_j - g ẑ|² = Σ|f_j|² - 2 g Σf_z + n g².
     const double g = s_.gravity_mps2;
-    const double spread = fn > 0.0 ? std::max(0.0, sum_f2_ - n * fn * fn) + n * (fn - g) * (fn - g)
-                                   : sum_f2_ - 2.0 * g * sum_f_.z() + n * g * g;
-    return (spread * inv_sa2_ + sum_gt_) * inv_n;
+    const double spread = fn > 0.0 ? std::max(0.0, sf2 - n * fn * fn) + n * (fn - g) * (fn - g)
+                                   : sf2 - 2.0 * g * sf.z() + n * g * g;
+    return (spread * inv_sa2_ + sgt) * inv_n;
   }
   bool still_whole_window() const;
   void recompute_sums();
